@@ -1,0 +1,5 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_library(lisar_dep_gtest INTERFACE)
+target_link_libraries(lisar_dep_gtest INTERFACE GTest::gtest GTest::gtest_main GTest::gmock)
+add_library(lisar_dep::gtest ALIAS lisar_dep_gtest)

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Installs dependencies, builds lisar and runs every test (the README's test command).
+# LISAR_DATA points at the real-data folder (../shared/data); without it those tests skip.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/install-deps.sh
+export CCACHE_DIR="${CCACHE_DIR:-$HOME/.cache/lisar-ccache}"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
+cmake --build build -j"$(nproc)"
+# The LAS reader's tests again under AddressSanitizer + UBSan (one extra small build tree).
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DLISAR_SANITIZE=ON \
+  -DLISAR_BUILD_BENCH=OFF
+cmake --build build-asan -j"$(nproc)" --target test_lidar
+ctest --test-dir build --output-on-failure -j"$(nproc)"
+ctest --test-dir build-asan --output-on-failure -j"$(nproc)" -R '^(Las|Pcl|Io)'

@@ -1,0 +1,3 @@
+# simulate: sensor geometry, materials, the EGL/OpenGL renderer, speckle, outputs.
+lisar_module(simulate DEPS lisar::mesh lisar::core PRIVATE_DEPS lisar_dep::opengl
+             lisar_dep::openexr lisar_dep::png lisar_dep::geographiclib)
