@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Runs every benchmark and prints its table. Usage: bench/run.sh [BUILD_DIR]  (default: build)
+# Build first: cmake --build build -j2
+set -euo pipefail
+build="${1:-build}"
+cd "$(dirname "$0")/.."
+run() { echo "== $1"; "$build/bench/$1" "${@:2}"; echo; }
