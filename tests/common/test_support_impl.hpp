@@ -1,5 +1,6 @@
 #pragma once
-// Include once per test executable (in exactly one .cpp) to define the helpers.
+// Include once per test executable (in exactly one .cpp) to define the helpers (not inline:
+// the other files of the suite link against these definitions).
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,25 +12,25 @@
 
 namespace lisar::test {
 
-inline TempDir::TempDir() {
+TempDir::TempDir() {
   static std::atomic<int> counter{0};
   path_ = std::filesystem::temp_directory_path() /
           ("lisar_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
   std::filesystem::remove_all(path_);
   std::filesystem::create_directories(path_);
 }
-inline TempDir::~TempDir() {
+TempDir::~TempDir() {
   std::error_code ec;
   std::filesystem::remove_all(path_, ec);
 }
 
-inline std::filesystem::path dataDir() {
+std::filesystem::path dataDir() {
   const char* env = std::getenv("LISAR_DATA");
   if (!env || !*env) return {};
   return env;
 }
 
-inline CommandResult runLisar(const std::string& args) {
+CommandResult runLisar(const std::string& args) {
   TempDir dir;
   const auto out = dir / "stdout", err = dir / "stderr";
   const std::string command = std::string(LISAR_BINARY) + " -q " + args + " >" + out.string() +
