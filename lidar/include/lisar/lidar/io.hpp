@@ -2,6 +2,22 @@
 // Point-cloud files: LAS 1.0-1.4 (our reader, point formats 0-10), LAS 1.4 writing (formats 6/7
 // with an extra-bytes VLR), PCD and PLY through PCL. Every reading error is a lisar::Error whose
 // message starts with the file's path and names the byte offset or point index.
+//
+// Units: a PointCloud keeps the file's NATIVE coordinates (after LAS scale and offset). When the
+// CRS is in feet or US survey feet, x/y/z stay in feet; multiply by cloud.crs.horizontalToMetre()
+// (x, y) and cloud.crs.verticalToMetre() (z) to get metres (0.3048 for international feet,
+// 1200/3937 for US survey feet). `lisar info` prints the bounds both ways.
+//
+// CRS of a LAS file, first match wins:
+//   1. ReadOptions::crsOverride when forceCrs is set;
+//   2. the OGC WKT VLR (LASF_Projection 2112) of a LAS 1.4 file;
+//   3. the GeoTIFF GeoKeyDirectory (34735): ProjectedCSType (3072) or, for a geographic model,
+//      GeographicType (2048) as an EPSG code (with VerticalCSType 4096 when present, as a
+//      compound EPSG:h+v); when the code is user-defined (32767), the WKT VLR if there is one;
+//   4. a WKT VLR in a LAS 1.0-1.3 file without usable GeoKeys;
+//   5. ReadOptions::crsOverride; else no CRS (local stages still work).
+// LAS records not kept in PointCloud: classification flags (synthetic/key-point/withheld),
+// scanner channel, scan direction, edge of flight line, NIR, waveform packets.
 #include <array>
 #include <filesystem>
 #include <functional>
@@ -28,6 +44,12 @@ struct LasHeaderInfo {
   std::array<std::uint64_t, 15> pointsByReturn{};
   double scale[3]{}, offset[3]{}, min[3]{}, max[3]{};
   std::string systemId, generatingSoftware;
+  int headerSize = 0;
+  std::uint64_t offsetToPoints = 0;
+  std::uint32_t vlrCount = 0, evlrCount = 0;
+  std::uint16_t globalEncoding = 0, fileSourceId = 0, creationDay = 0, creationYear = 0;
+  int extraBytesPerPoint = 0;  // record length minus what the point format needs
+  std::string crsSource;       // "OGC WKT VLR", "GeoKeys", "--crs" or "none"
 };
 
 // Streams a LAS file in chunks of at most chunkPoints points: `sink` receives each chunk (a
@@ -37,14 +59,18 @@ void readLasChunked(const std::filesystem::path& path, std::size_t chunkPoints,
                     const ReadOptions& options = {}, LasHeaderInfo* header = nullptr);
 
 struct LasWriteOptions {
-  int pointFormat = -1;  // -1: 7 when the cloud has RGB, else 6
+  int pointFormat = -1;   // -1: 7 when the cloud has RGB, else 6; any of 0-10 the version allows
+  int versionMinor = 4;   // 1.x: 0-4 (1.0/1.1: PF 0-1, 1.2: 0-3, 1.3: 0-5, 1.4: 0-10)
   double scale[3] = {0.001, 0.001, 0.001};
   std::optional<std::array<double, 3>> offset;  // default: the minimum, rounded
   std::string generatingSoftware = "lisar";
 };
 
 // Writes LAS 1.4 (point format 6 or 7, OGC WKT CRS VLR, extra-bytes VLR for cloud.extra),
-// atomically (temporary file, then rename).
+// atomically (temporary file, then rename). Older versions/formats on request (tests, interop).
+// Errors (lisar::Error naming the file and point index): NaN/Inf coordinates, coordinates that
+// do not fit int32 at the scale, attributes that do not fit the format (return number > 7 in
+// PF 0-5, classification > 31 in PF 0-5, ...), non-positive or non-finite scale.
 void writeLas(const std::filesystem::path& path, const PointCloud& cloud,
               const LasWriteOptions& options = {});
 
