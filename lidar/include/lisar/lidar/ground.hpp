@@ -1,0 +1,122 @@
+#pragma once
+// Ground filtering: split ground (LAS class 2) from everything else.
+//
+//   auto  : the file's own class-2 points when there are enough of them (see AutoOptions), else
+//           SMRF.
+//   class : the file's class-2 points; an error when there are none.
+//   smrf  : the simple morphological filter of Pingel, Clarke & McBride (2013), ours, on a
+//           minimum-surface raster (lidar/src/ground/smrf.cpp).
+//   pmf   : PCL's pcl::ProgressiveMorphologicalFilter (Zhang et al. 2003), for comparison
+//           (lidar/src/ground/pmf_pcl.cpp). Slow: O(points x window area) per iteration.
+//
+// Every length option is in METRES; the filters convert them into the cloud's native units with
+// Crs::horizontalToMetre() / verticalToMetre() (autzen is in feet), so the same defaults work on
+// any CRS.
+//
+// Classes written (applyGroundClasses): ground -> 2. A non-ground point keeps its existing class
+// when that class is a non-ground one (1, 3-6, 7, 9, ...); a point that was 0 (never classified)
+// or 2 (ground before, not ground now) becomes 1 (unclassified). Order and count never change.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "lisar/lidar/point_cloud.hpp"
+
+namespace lisar {
+
+enum class GroundMethod { Auto, Class, Smrf, Pmf };
+GroundMethod groundMethodFromString(const std::string& name);  // throws lisar::Error
+std::string toString(GroundMethod method);
+
+// SMRF parameters (PDAL's filters.smrf uses the same names and defaults).
+struct SmrfOptions {
+  // Cell size of the minimum-surface raster, metres. Smaller resolves more detail but costs
+  // memory (one float per cell) and needs the point spacing to be finer than the cell.
+  double cell = 1.0;
+  // Slope threshold (rise over run, dimensionless): an opening step of radius r flags a cell as
+  // an object when it lowers the surface by more than slope * r. Terrain steeper than this is at
+  // risk of being cut. A building is only detected when its height exceeds slope * its
+  // half-width (0.15 x 100 m = 15 m for a 200 m roof).
+  double slope = 0.15;
+  // Maximum window RADIUS, metres. The opening removes objects narrower than twice the radius,
+  // so this MUST COVER THE LARGEST BUILDING: at least half of its smallest horizontal extent
+  // (18 m removes buildings up to ~36 m across; a 200 m x 200 m roof needs > 100 m). Larger
+  // windows cost time (about radius^2 / 2 raster passes) and smooth ridges and terrain edges.
+  double maxWindow = 18.0;
+  // Elevation threshold, metres: a point within threshold + scalar * local slope of the
+  // provisional ground surface (bilinear between cell centres) is ground.
+  double threshold = 0.5;
+  // Elevation scalar (metres per unit of slope): loosens the threshold on steep terrain.
+  double scalar = 1.25;
+};
+
+// PCL progressive morphological filter parameters (PCL's names; lengths in metres).
+struct PmfOptions {
+  double cell = 1.0;            // PCL cell_size
+  double maxWindow = 33.0;      // PCL max_window_size: full window WIDTH, metres
+  double slope = 1.0;           // PCL slope
+  double initialDistance = 0.5; // PCL initial_distance, metres
+  double maxDistance = 3.0;     // PCL max_distance, metres
+  double base = 2.0;            // window growth base (exponential)
+};
+
+struct GroundOptions {
+  GroundMethod method = GroundMethod::Auto;
+  // false (default, as PDAL): only last and only returns (return == number of returns) are
+  // ground candidates; other returns are non-ground. Points without return information (PCD)
+  // are all candidates. Noise classes 7 and 18 are never ground candidates.
+  bool allReturns = false;
+  // auto uses the file's class 2 when at least minClassFraction of the candidates and at least
+  // minClassPoints points are class 2.
+  double minClassFraction = 0.01;
+  std::size_t minClassPoints = 3;
+  SmrfOptions smrf;
+  PmfOptions pmf;
+};
+
+struct GroundResult {
+  std::vector<std::uint8_t> isGround;  // one per point, 1 = ground
+  GroundMethod methodUsed = GroundMethod::Smrf;
+  std::size_t candidates = 0;  // points considered (last/only returns, not noise)
+  std::size_t groundCount = 0;
+};
+
+// Candidate mask (last/only returns unless allReturns; never noise classes 7/18).
+std::vector<std::uint8_t> groundCandidates(const PointCloud& cloud, bool allReturns);
+
+// Runs the chosen method. Throws lisar::Error (message starting "ground: ...") on an empty
+// cloud, on --method class without class-2 points, or on a raster too large for memory.
+GroundResult classifyGround(const PointCloud& cloud, const GroundOptions& options);
+
+// The filters themselves, on the candidate subset (mask entries 0 are never ground).
+std::vector<std::uint8_t> smrfGround(const PointCloud& cloud,
+                                     const std::vector<std::uint8_t>& candidates,
+                                     const SmrfOptions& options);
+std::vector<std::uint8_t> pmfGround(const PointCloud& cloud,
+                                    const std::vector<std::uint8_t>& candidates,
+                                    const PmfOptions& options);
+
+// Writes classes per the rule at the top of this file (adds the classification array if absent).
+void applyGroundClasses(PointCloud& cloud, const std::vector<std::uint8_t>& isGround);
+
+// Sithole & Vosselman (2004) errors of a prediction against a reference, over the points where
+// `considered` is 1 (all when empty). Type I: reference ground rejected / reference ground;
+// Type II: reference object accepted / reference objects; total: all wrong / all.
+struct GroundErrors {
+  std::size_t referenceGround = 0, referenceObject = 0;
+  std::size_t groundRejected = 0, objectAccepted = 0;
+  double typeI() const { return referenceGround ? double(groundRejected) / referenceGround : 0; }
+  double typeII() const {
+    return referenceObject ? double(objectAccepted) / referenceObject : 0;
+  }
+  double total() const {
+    const std::size_t n = referenceGround + referenceObject;
+    return n ? double(groundRejected + objectAccepted) / n : 0;
+  }
+};
+GroundErrors compareGround(const std::vector<std::uint8_t>& reference,
+                           const std::vector<std::uint8_t>& predicted,
+                           const std::vector<std::uint8_t>& considered = {});
+
+}  // namespace lisar

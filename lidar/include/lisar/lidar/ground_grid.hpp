@@ -1,0 +1,27 @@
+#pragma once
+// Raster building blocks of the ground filter (row-major float grids, NaN = empty), public so
+// they are tested on their own: morphology with a near-disk structuring element and inpainting.
+#include <vector>
+
+namespace lisar::grid {
+
+// One step of a growing structuring element: step k (1-based) is a 3x3 cross for odd k and a
+// 3x3 square for even k, so r steps make an octagon of radius r (within 6% of a disk). Cells
+// outside the grid are ignored (not padded). NaN cells must not be present.
+void erodeStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k);
+void dilateStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k);
+
+// Morphological opening with the octagon of `radius` cells (erosion then dilation).
+std::vector<float> open(const std::vector<float>& in, int cols, int rows, int radius);
+
+// Fills NaN cells smoothly from the data cells (pyramid push-pull: averages down to 1x1, then
+// fills each empty cell by bilinear interpolation of the next coarser level, then relaxes the
+// filled cells toward harmonic (Laplace) with `relaxIterations` Gauss-Seidel sweeps). Data cells
+// are never changed. Returns false (grid untouched) when there is no data cell at all.
+bool inpaint(std::vector<float>& values, int cols, int rows, int relaxIterations = 8);
+
+// Slope magnitude (rise over run) per cell by central differences (one-sided at the edges),
+// for a grid of spacing `cell` in the same units as the values.
+std::vector<float> slope(const std::vector<float>& values, int cols, int rows, double cell);
+
+}  // namespace lisar::grid

@@ -1,0 +1,177 @@
+// Raster morphology and inpainting for the ground filter (see ground_grid.hpp).
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+#include "lisar/core/error.hpp"
+#include "lisar/lidar/ground_grid.hpp"
+
+namespace lisar::grid {
+namespace {
+
+// Applies `pick` (min or max) over a 3x3 cross (odd k) or a 3x3 square (even k).
+template <class Pick>
+void morphStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k,
+               Pick pick) {
+  LISAR_CHECK(in.size() == std::size_t(cols) * rows);
+  out.resize(in.size());
+  if (k % 2 == 1) {
+    for (int r = 0; r < rows; ++r) {
+      const float* row = in.data() + std::size_t(r) * cols;
+      const float* up = r > 0 ? row - cols : nullptr;
+      const float* down = r + 1 < rows ? row + cols : nullptr;
+      float* o = out.data() + std::size_t(r) * cols;
+      for (int c = 0; c < cols; ++c) {
+        float v = row[c];
+        if (c > 0) v = pick(v, row[c - 1]);
+        if (c + 1 < cols) v = pick(v, row[c + 1]);
+        if (up) v = pick(v, up[c]);
+        if (down) v = pick(v, down[c]);
+        o[c] = v;
+      }
+    }
+    return;
+  }
+  // Square: separable, rows then columns.
+  static thread_local std::vector<float> tmp;
+  tmp.resize(in.size());
+  for (int r = 0; r < rows; ++r) {
+    const float* row = in.data() + std::size_t(r) * cols;
+    float* t = tmp.data() + std::size_t(r) * cols;
+    for (int c = 0; c < cols; ++c) {
+      float v = row[c];
+      if (c > 0) v = pick(v, row[c - 1]);
+      if (c + 1 < cols) v = pick(v, row[c + 1]);
+      t[c] = v;
+    }
+  }
+  for (int r = 0; r < rows; ++r) {
+    const float* t = tmp.data() + std::size_t(r) * cols;
+    const float* up = r > 0 ? t - cols : nullptr;
+    const float* down = r + 1 < rows ? t + cols : nullptr;
+    float* o = out.data() + std::size_t(r) * cols;
+    for (int c = 0; c < cols; ++c) {
+      float v = t[c];
+      if (up) v = pick(v, up[c]);
+      if (down) v = pick(v, down[c]);
+      o[c] = v;
+    }
+  }
+}
+
+}  // namespace
+
+void erodeStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k) {
+  morphStep(in, out, cols, rows, k, [](float a, float b) { return std::min(a, b); });
+}
+
+void dilateStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k) {
+  morphStep(in, out, cols, rows, k, [](float a, float b) { return std::max(a, b); });
+}
+
+std::vector<float> open(const std::vector<float>& in, int cols, int rows, int radius) {
+  std::vector<float> a = in, b;
+  for (int k = 1; k <= radius; ++k) {
+    erodeStep(a, b, cols, rows, k);
+    a.swap(b);
+  }
+  for (int k = 1; k <= radius; ++k) {
+    dilateStep(a, b, cols, rows, k);
+    a.swap(b);
+  }
+  return a;
+}
+
+bool inpaint(std::vector<float>& values, int cols, int rows, int relaxIterations) {
+  LISAR_CHECK(values.size() == std::size_t(cols) * rows);
+  std::size_t empty = 0;
+  for (float v : values) empty += std::isnan(v);
+  if (empty == values.size()) return false;
+  if (empty == 0) return true;
+
+  // Push: a pyramid of averages of the non-empty children, down to 1x1.
+  struct Level {
+    int cols, rows;
+    std::vector<float> v;
+  };
+  std::vector<Level> levels;
+  levels.push_back({cols, rows, values});
+  while (levels.back().cols > 1 || levels.back().rows > 1) {
+    const Level& fine = levels.back();
+    Level coarse{(fine.cols + 1) / 2, (fine.rows + 1) / 2, {}};
+    coarse.v.assign(std::size_t(coarse.cols) * coarse.rows, NAN);
+    for (int r = 0; r < coarse.rows; ++r)
+      for (int c = 0; c < coarse.cols; ++c) {
+        double sum = 0;
+        int n = 0;
+        for (int dr = 0; dr < 2; ++dr)
+          for (int dc = 0; dc < 2; ++dc) {
+            const int fc = 2 * c + dc, fr = 2 * r + dr;
+            if (fc >= fine.cols || fr >= fine.rows) continue;
+            const float v = fine.v[std::size_t(fr) * fine.cols + fc];
+            if (!std::isnan(v)) sum += v, ++n;
+          }
+        if (n) coarse.v[std::size_t(r) * coarse.cols + c] = float(sum / n);
+      }
+    levels.push_back(std::move(coarse));
+  }
+  // Pull: fill each level's empty cells bilinearly from the (complete) coarser level.
+  for (int l = int(levels.size()) - 2; l >= 0; --l) {
+    Level& fine = levels[l];
+    const Level& coarse = levels[l + 1];
+    for (int r = 0; r < fine.rows; ++r)
+      for (int c = 0; c < fine.cols; ++c) {
+        float& v = fine.v[std::size_t(r) * fine.cols + c];
+        if (!std::isnan(v)) continue;
+        const double fc = std::clamp((c + 0.5) / 2 - 0.5, 0.0, double(coarse.cols - 1));
+        const double fr = std::clamp((r + 0.5) / 2 - 0.5, 0.0, double(coarse.rows - 1));
+        const int c0 = int(fc), r0 = int(fr);
+        const int c1 = std::min(c0 + 1, coarse.cols - 1), r1 = std::min(r0 + 1, coarse.rows - 1);
+        const double wc = fc - c0, wr = fr - r0;
+        auto at = [&](int cc, int rr) { return coarse.v[std::size_t(rr) * coarse.cols + cc]; };
+        v = float((1 - wr) * ((1 - wc) * at(c0, r0) + wc * at(c1, r0)) +
+                  wr * ((1 - wc) * at(c0, r1) + wc * at(c1, r1)));
+      }
+  }
+  // Relax the filled cells toward a harmonic surface (removes the pyramid's blockiness).
+  std::vector<std::size_t> filled;
+  filled.reserve(empty);
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (std::isnan(values[i])) filled.push_back(i);
+  std::vector<float>& out = levels[0].v;
+  for (int it = 0; it < relaxIterations; ++it)
+    for (std::size_t i : filled) {
+      const int r = int(i / cols), c = int(i % cols);
+      double sum = 0;
+      int n = 0;
+      if (c > 0) sum += out[i - 1], ++n;
+      if (c + 1 < cols) sum += out[i + 1], ++n;
+      if (r > 0) sum += out[i - cols], ++n;
+      if (r + 1 < rows) sum += out[i + cols], ++n;
+      if (n) out[i] = float(sum / n);
+    }
+  values.swap(out);
+  return true;
+}
+
+std::vector<float> slope(const std::vector<float>& values, int cols, int rows, double cell) {
+  LISAR_CHECK(values.size() == std::size_t(cols) * rows);
+  std::vector<float> s(values.size(), 0.0f);
+  auto at = [&](int c, int r) { return double(values[std::size_t(r) * cols + c]); };
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      double gx = 0, gy = 0;
+      if (cols > 1) {
+        const int c0 = std::max(c - 1, 0), c1 = std::min(c + 1, cols - 1);
+        gx = (at(c1, r) - at(c0, r)) / ((c1 - c0) * cell);
+      }
+      if (rows > 1) {
+        const int r0 = std::max(r - 1, 0), r1 = std::min(r + 1, rows - 1);
+        gy = (at(c, r1) - at(c, r0)) / ((r1 - r0) * cell);
+      }
+      s[std::size_t(r) * cols + c] = float(std::hypot(gx, gy));
+    }
+  return s;
+}
+
+}  // namespace lisar::grid

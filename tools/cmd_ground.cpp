@@ -1,0 +1,80 @@
+// lisar ground IN -o OUT.las: class 2 for ground, every point kept in input order.
+#include <cstdio>
+#include <memory>
+
+#include "command_registry.hpp"
+#include "lisar/core/error.hpp"
+#include "lisar/lidar/ground.hpp"
+#include "lisar/lidar/io.hpp"
+
+namespace {
+
+struct Opts {
+  std::string in, out, method = "auto", crs;
+  bool compare = false;
+  lisar::GroundOptions ground;
+};
+
+lisar::tools::Action setup(CLI::App& sub) {
+  auto o = std::make_shared<Opts>();
+  sub.add_option("input", o->in, "Point cloud (LAS, PCD, PLY)")->required();
+  sub.add_option("-o,--output", o->out, "Output point cloud (.las: LAS 1.4)")->required();
+  sub.add_option("--method", o->method,
+                 "auto (the file's class 2 when >= 1% of the points have it, else smrf), class, "
+                 "smrf or pmf (PCL, slow)")
+      ->capture_default_str();
+  sub.add_flag("--all-returns", o->ground.allReturns,
+               "Consider every return (default: last and only returns, as PDAL)");
+  sub.add_option("--crs", o->crs, "CRS when the file has none (EPSG:n or WKT)");
+  sub.add_flag("--compare", o->compare,
+               "Print Type I / II / total error against the input's own class 2");
+  auto& s = o->ground.smrf;
+  sub.add_option("--cell", s.cell, "SMRF cell size, m")->capture_default_str();
+  sub.add_option("--slope", s.slope, "SMRF slope threshold (rise/run)")->capture_default_str();
+  sub.add_option("--window", s.maxWindow,
+                 "SMRF max window radius, m: MUST COVER THE LARGEST BUILDING (at least half its "
+                 "smallest width)")
+      ->capture_default_str();
+  sub.add_option("--threshold", s.threshold, "SMRF elevation threshold, m")->capture_default_str();
+  sub.add_option("--scalar", s.scalar, "SMRF elevation scalar, m per unit slope")
+      ->capture_default_str();
+  auto& p = o->ground.pmf;
+  sub.add_option("--pmf-cell", p.cell, "PMF cell size, m")->capture_default_str();
+  sub.add_option("--pmf-window", p.maxWindow, "PMF max window width, m")->capture_default_str();
+  sub.add_option("--pmf-slope", p.slope, "PMF slope")->capture_default_str();
+  sub.add_option("--pmf-initial-distance", p.initialDistance, "PMF initial distance, m")
+      ->capture_default_str();
+  sub.add_option("--pmf-max-distance", p.maxDistance, "PMF max distance, m")
+      ->capture_default_str();
+  return [o] {
+    o->ground.method = lisar::groundMethodFromString(o->method);
+    lisar::ReadOptions read;
+    if (!o->crs.empty()) read.crsOverride = lisar::Crs::fromUserString(o->crs);
+    lisar::PointCloud cloud = lisar::readPointCloud(o->in, read);
+    std::vector<std::uint8_t> reference;
+    if (o->compare) {
+      if (!cloud.hasClassification())
+        throw lisar::Error(o->in + ": --compare needs a classification in the input");
+      reference.resize(cloud.size());
+      for (std::size_t i = 0; i < cloud.size(); ++i) reference[i] = cloud.classification[i] == 2;
+    }
+    const lisar::GroundResult result = lisar::classifyGround(cloud, o->ground);
+    std::printf("ground: method %s, %zu of %zu points ground (%.2f%%), %zu candidates\n",
+                lisar::toString(result.methodUsed).c_str(), result.groundCount, cloud.size(),
+                100.0 * double(result.groundCount) / double(cloud.size()), result.candidates);
+    if (o->compare) {
+      const lisar::GroundErrors e = lisar::compareGround(reference, result.isGround);
+      std::printf("compare: type I %.2f%%, type II %.2f%%, total %.2f%% (%zu ground, %zu object)\n",
+                  100 * e.typeI(), 100 * e.typeII(), 100 * e.total(), e.referenceGround,
+                  e.referenceObject);
+    }
+    lisar::applyGroundClasses(cloud, result.isGround);
+    lisar::writePointCloud(o->out, cloud);
+    return 0;
+  };
+}
+
+lisar::tools::Command reg{"ground", "Classify ground points (class 2): auto, class, smrf, pmf",
+                          setup};
+
+}  // namespace

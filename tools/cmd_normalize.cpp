@@ -1,0 +1,48 @@
+// lisar normalize IN --dtm dtm.tif -o OUT.las: HeightAboveGround (float32, metres) per point.
+#include <cstdio>
+#include <memory>
+
+#include "command_registry.hpp"
+#include "lisar/core/error.hpp"
+#include "lisar/lidar/io.hpp"
+#include "lisar/lidar/normalize.hpp"
+
+namespace {
+
+struct Opts {
+  std::string in, dtm, out, crs;
+  lisar::NormalizeOptions normalize;
+};
+
+lisar::tools::Action setup(CLI::App& sub) {
+  auto o = std::make_shared<Opts>();
+  sub.add_option("input", o->in, "Point cloud")->required();
+  sub.add_option("--dtm", o->dtm, "DTM raster in the cloud's CRS and z units (lisar dtm)")
+      ->required();
+  sub.add_option("-o,--output", o->out, "Output .las with the HeightAboveGround dimension")
+      ->required();
+  sub.add_flag("--replace-z", o->normalize.replaceZ,
+               "Also set z to the height above ground (points without ground are dropped)");
+  sub.add_option("--crs", o->crs, "CRS when the file has none (EPSG:n or WKT)");
+  return [o] {
+    lisar::ReadOptions read;
+    if (!o->crs.empty()) read.crsOverride = lisar::Crs::fromUserString(o->crs);
+    lisar::PointCloud cloud = lisar::readPointCloud(o->in, read);
+    const lisar::RasterF dtm = lisar::readRasterF(o->dtm);
+    const lisar::NormalizeResult r = lisar::normalizeHeights(cloud, dtm, o->normalize);
+    if (r.withoutGround)
+      std::fprintf(stderr,
+                   "lisar: warning: %zu of %zu points lie outside %s or over its nodata: %s\n",
+                   r.withoutGround, r.points, o->dtm.c_str(),
+                   o->normalize.replaceZ ? "removed (--replace-z)"
+                                         : "HeightAboveGround = -9999 (nodata)");
+    lisar::writePointCloud(o->out, cloud);
+    std::printf("normalize: %zu points written, %zu without ground height\n", cloud.size(),
+                r.withoutGround);
+    return 0;
+  };
+}
+
+lisar::tools::Command reg{"normalize", "Height above ground per point from a DTM", setup};
+
+}  // namespace
