@@ -1,0 +1,543 @@
+#include "lisar/roughness/estimate.hpp"
+
+#include <ogr_spatialref.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+
+#include "lisar/core/error.hpp"
+#include "parallel.hpp"
+
+namespace lisar::roughness {
+
+namespace {
+
+constexpr const char* kStage = "roughness";
+
+// Median of v (reordered); v must not be empty.
+double medianInPlace(std::vector<double>& v) {
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  const double upper = v[mid];
+  if (v.size() % 2 == 1) return upper;
+  const double lower = *std::max_element(v.begin(), v.begin() + mid);
+  return 0.5 * (lower + upper);
+}
+
+// Linear-interpolated percentile (0..100) of v (reordered); v must not be empty.
+double percentileInPlace(std::vector<double>& v, double percentile) {
+  const double pos = percentile / 100.0 * double(v.size() - 1);
+  const std::size_t lo = std::size_t(std::floor(pos));
+  std::nth_element(v.begin(), v.begin() + lo, v.end());
+  const double a = v[lo];
+  if (lo + 1 >= v.size()) return a;
+  const double b = *std::min_element(v.begin() + lo + 1, v.end());
+  return a + (pos - double(lo)) * (b - a);
+}
+
+bool sameCrs(const std::string& wktA, const std::string& wktB) {
+  OGRSpatialReference a, b;
+  if (a.importFromWkt(wktA.c_str()) != OGRERR_NONE || b.importFromWkt(wktB.c_str()) != OGRERR_NONE)
+    return false;
+  return a.IsSame(&b);
+}
+
+void validate(const EstimateOptions& o) {
+  if (o.minPoints < 4)
+    throw Error(concat(kStage, ": --min-points ", o.minPoints,
+                       " is too small (a plane has 3 parameters: at least 4 points)"));
+  if (!(o.rangeNoiseM >= 0 && std::isfinite(o.rangeNoiseM)))
+    throw Error(concat(kStage, ": --range-noise ", o.rangeNoiseM, " must be >= 0"));
+  if (!(o.vegetationShare >= 0 && o.vegetationShare <= 1))
+    throw Error(concat(kStage, ": --vegetation-share ", o.vegetationShare, " must be in [0, 1]"));
+  if (!(o.canopyPercentile >= 0 && o.canopyPercentile <= 100))
+    throw Error(concat(kStage, ": --canopy-percentile ", o.canopyPercentile,
+                       " must be in [0, 100]"));
+  if (!(o.rasterCellM > 0 && std::isfinite(o.rasterCellM)))
+    throw Error(concat(kStage, ": --cell ", o.rasterCellM, " must be a positive size in metres"));
+  if (o.regions.kind == RegionKind::Grid && !(o.regions.gridSizeM > 0))
+    throw Error(concat(kStage, ": the grid size must be positive"));
+  if (o.regions.kind == RegionKind::Polygons && o.polygons.empty())
+    throw Error(concat(kStage, ": no polygon regions given"));
+}
+
+struct Extent {
+  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
+};
+
+// A north-up grid over the extent with cells aligned to multiples of the cell size.
+Raster<std::int32_t> makeGrid(const Extent& e, double cell, const std::string& what,
+                              double cellMetres, std::uint64_t maxCells) {
+  const double originX = std::floor(e.minX / cell) * cell;
+  const double originY = (std::floor(e.maxY / cell) + 1.0) * cell;
+  const double colsD = std::floor((e.maxX - originX) / cell) + 1.0;
+  const double rowsD = std::floor((originY - e.minY) / cell) + 1.0;
+  if (!(colsD * rowsD <= double(maxCells)) || colsD > 2e9 || rowsD > 2e9)
+    throw Error(concat(kStage, ": ", what, " of ", cellMetres, " m over the cloud's extent needs ",
+                       colsD, " x ", rowsD, " = ", colsD * rowsD,
+                       " cells, more than the limit of ", maxCells,
+                       " (--max-cells); use larger cells or a smaller cloud"));
+  Raster<std::int32_t> grid(int(colsD), int(rowsD), -1);
+  grid.transform = GeoTransform::northUp(originX, originY, cell);
+  grid.nodata = -1;
+  return grid;
+}
+
+inline int cellIndex(double v, double origin, double invCell, int count) {
+  const double f = std::floor((v - origin) * invCell);
+  return int(std::clamp(f, 0.0, double(count - 1)));
+}
+
+// Uniform bins over the extent listing the polygons whose bounding box overlaps each bin.
+struct PolygonIndex {
+  struct Item {
+    std::uint32_t region;
+    const Polygon* polygon;
+    double minX, minY, maxX, maxY;
+  };
+  std::vector<Item> items;
+  std::vector<std::vector<std::uint32_t>> bins;  // item indices
+  int nx = 1, ny = 1;
+  double x0 = 0, y0 = 0, bw = 1, bh = 1;
+
+  PolygonIndex(const std::vector<Region>& regions, const Extent& e) {
+    for (std::uint32_t r = 0; r < regions.size(); ++r)
+      for (const Polygon& p : regions[r].polygons) {
+        Item item{r, &p, INFINITY, INFINITY, -INFINITY, -INFINITY};
+        for (const auto& v : p.rings.front()) {
+          item.minX = std::min(item.minX, v[0]);
+          item.maxX = std::max(item.maxX, v[0]);
+          item.minY = std::min(item.minY, v[1]);
+          item.maxY = std::max(item.maxY, v[1]);
+        }
+        items.push_back(item);
+      }
+    nx = ny = int(std::clamp(std::sqrt(double(items.size())) * 4.0, 1.0, 512.0));
+    x0 = e.minX;
+    y0 = e.minY;
+    bw = std::max((e.maxX - e.minX) / nx, 1e-9);
+    bh = std::max((e.maxY - e.minY) / ny, 1e-9);
+    bins.resize(std::size_t(nx) * ny);
+    for (std::uint32_t i = 0; i < items.size(); ++i) {
+      const Item& it = items[i];
+      if (it.maxX < e.minX || it.minX > e.maxX || it.maxY < e.minY || it.minY > e.maxY) continue;
+      const int c0 = bin(it.minX, x0, bw, nx), c1 = bin(it.maxX, x0, bw, nx);
+      const int r0 = bin(it.minY, y0, bh, ny), r1 = bin(it.maxY, y0, bh, ny);
+      for (int r = r0; r <= r1; ++r)
+        for (int c = c0; c <= c1; ++c) bins[std::size_t(r) * nx + c].push_back(i);
+    }
+  }
+  static int bin(double v, double origin, double size, int n) {
+    return int(std::clamp(std::floor((v - origin) / size), 0.0, double(n - 1)));
+  }
+  // Calls f(region) for every polygon containing (x, y), in file order.
+  template <class F>
+  void forEachContaining(double x, double y, F&& f) const {
+    const auto& list = bins[std::size_t(bin(y, y0, bh, ny)) * nx + bin(x, x0, bw, nx)];
+    for (std::uint32_t i : list) {
+      const Item& it = items[i];
+      if (x < it.minX || x > it.maxX || y < it.minY || y > it.maxY) continue;
+      if (polygonContains(*it.polygon, x, y)) f(it.region);
+    }
+  }
+};
+
+// Region membership in compressed form: members[offsets[r] .. offsets[r+1]) are point indices.
+struct Membership {
+  std::vector<std::uint64_t> offsets;
+  std::vector<std::uint32_t> members;
+};
+
+// Counting sort of (region, point) pairs given per point as a single region id (or -1).
+Membership membershipFromIds(const std::vector<std::int32_t>& regionOf, std::size_t regionCount) {
+  Membership m;
+  m.offsets.assign(regionCount + 1, 0);
+  for (std::int32_t r : regionOf)
+    if (r >= 0) ++m.offsets[std::size_t(r) + 1];
+  for (std::size_t r = 0; r < regionCount; ++r) m.offsets[r + 1] += m.offsets[r];
+  m.members.resize(m.offsets.back());
+  std::vector<std::uint64_t> cursor(m.offsets.begin(), m.offsets.end() - 1);
+  for (std::uint32_t i = 0; i < regionOf.size(); ++i)
+    if (regionOf[i] >= 0) m.members[cursor[std::size_t(regionOf[i])]++] = i;
+  return m;
+}
+
+// Per point: first-minus-last HAG at the index of a first return whose pulse's last return was
+// found (NaN elsewhere). Pulses are grouped by equal GPS time.
+std::vector<float> firstMinusLast(const PointCloud& cloud, const std::vector<float>& hag,
+                                  RoughnessResult& result) {
+  const std::size_t n = cloud.size();
+  std::vector<float> diff(n, std::numeric_limits<float>::quiet_NaN());
+  std::vector<std::uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  if (!std::is_sorted(cloud.gpsTime.begin(), cloud.gpsTime.end()))
+    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+      return cloud.gpsTime[a] < cloud.gpsTime[b];
+    });
+  const auto& rn = cloud.returnNumber;
+  const auto& nr = cloud.numberOfReturns;
+  for (std::size_t a = 0; a < n;) {
+    std::size_t b = a + 1;
+    const double t = cloud.gpsTime[order[a]];
+    while (b < n && cloud.gpsTime[order[b]] == t) ++b;
+    int firsts = 0, lasts = 0;
+    std::uint32_t first = 0, last = 0;
+    for (std::size_t k = a; k < b; ++k) {
+      const std::uint32_t i = order[k];
+      if (rn[i] == 0 || nr[i] == 0 || rn[i] > nr[i]) continue;
+      if (rn[i] == 1 && nr[i] > 1) ++firsts, first = i;
+      if (rn[i] == nr[i] && nr[i] > 1) ++lasts, last = i;
+    }
+    if (firsts == 1) {
+      if (lasts == 1 && nr[last] == nr[first])
+        diff[first] = hag[first] - hag[last];  // NaN when either has no height
+      else
+        ++result.unmatchedPulses;
+    } else if (firsts > 1) {
+      result.unmatchedPulses += std::uint64_t(firsts);  // ambiguous: several pulses, one time
+    }
+    a = b;
+  }
+  return diff;
+}
+
+}  // namespace
+
+SurfacePoints parseSurfacePoints(const std::string& text) {
+  if (text == "first") return SurfacePoints::First;
+  if (text == "last") return SurfacePoints::Last;
+  if (text == "all") return SurfacePoints::All;
+  throw Error(concat("--surface: unknown value '", text, "' (allowed: first, last, all)"));
+}
+
+const char* surfacePointsName(SurfacePoints s) {
+  switch (s) {
+    case SurfacePoints::First: return "first";
+    case SurfacePoints::Last: return "last";
+    case SurfacePoints::All: break;
+  }
+  return "all";
+}
+
+PlaneFit fitPlaneResiduals(const std::vector<double>& x, const std::vector<double>& y,
+                           const std::vector<double>& h) {
+  PlaneFit fit;
+  const std::size_t n = h.size();
+  if (n == 0) return fit;
+  // Shift by the first point so that identical values give exactly zero residuals.
+  const double x0 = x[0], y0 = y[0], h0 = h[0];
+  double mx = 0, my = 0, mh = 0;
+  for (std::size_t i = 0; i < n; ++i) mx += x[i] - x0, my += y[i] - y0, mh += h[i] - h0;
+  mx /= double(n), my /= double(n), mh /= double(n);
+  double sxx = 0, sxy = 0, syy = 0, sxh = 0, syh = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = x[i] - x0 - mx, dy = y[i] - y0 - my, dh = h[i] - h0 - mh;
+    sxx += dx * dx, sxy += dx * dy, syy += dy * dy, sxh += dx * dh, syh += dy * dh;
+  }
+  double bx = 0, by = 0;
+  const double spread = sxx + syy;
+  const double det = sxx * syy - sxy * sxy;
+  if (spread <= 1e-20 * double(n)) {
+    fit.parameters = 1;  // every point at one location: only the mean is defined
+  } else if (det <= 1e-9 * spread * spread) {
+    // Collinear points: a line along the direction of largest spread.
+    const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+    const double ux = std::cos(angle), uy = std::sin(angle);
+    const double stt = ux * ux * sxx + 2 * ux * uy * sxy + uy * uy * syy;
+    const double sth = ux * sxh + uy * syh;
+    const double slope = stt > 0 ? sth / stt : 0.0;
+    bx = slope * ux, by = slope * uy;
+    fit.parameters = 2;
+  } else {
+    bx = (syy * sxh - sxy * syh) / det;
+    by = (sxx * syh - sxy * sxh) / det;
+    fit.parameters = 3;
+  }
+  std::vector<double> residuals(n);
+  double ssr = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = (h[i] - h0 - mh) - bx * (x[i] - x0 - mx) - by * (y[i] - y0 - my);
+    residuals[i] = r;
+    ssr += r * r;
+  }
+  fit.mean = h0 + mh;
+  fit.slopeDeg = std::atan(std::hypot(bx, by)) * 180.0 / std::numbers::pi;
+  fit.sigma = n > std::size_t(fit.parameters) ? std::sqrt(ssr / double(n - fit.parameters)) : 0.0;
+  const double med = medianInPlace(residuals);
+  for (double& r : residuals) r = std::abs(r - med);
+  fit.robustSigma = 1.4826 * medianInPlace(residuals);
+  return fit;
+}
+
+RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
+                                  const EstimateOptions& options) {
+  validate(options);
+  RoughnessResult result;
+  result.kind = options.regions.kind;
+  result.crsWkt = cloud.crs.wkt();
+  const std::size_t n = cloud.size();
+  result.totalPoints = n;
+  if (n == 0) throw Error(concat(kStage, ": the point cloud is empty"));
+  if (n >= std::size_t(std::numeric_limits<std::uint32_t>::max()))
+    throw Error(concat(kStage, ": more than 2^32 points in one cloud: process it in tiles"));
+  const int threads = detail::threadCount(options.threads);
+  const double hToM = cloud.crs.horizontalToMetre(), vToM = cloud.crs.verticalToMetre();
+  result.hToMetre = hToM;
+
+  Extent extent;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = cloud.x[i], y = cloud.y[i];
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(cloud.z[i]))
+      throw Error(concat(kStage, ": point ", i, ": non-finite coordinate (", x, ", ", y, ", ",
+                         cloud.z[i], ")"));
+    extent.minX = std::min(extent.minX, x), extent.maxX = std::max(extent.maxX, x);
+    extent.minY = std::min(extent.minY, y), extent.maxY = std::max(extent.maxY, y);
+  }
+
+  // Height above ground, metres.
+  std::vector<float> hag(n);
+  if (dtm) {
+    if (!dtm->crsWkt.empty() && !cloud.crs.empty() && !sameCrs(dtm->crsWkt, cloud.crs.wkt()))
+      throw Error(concat(kStage, ": the DTM's CRS differs from the point cloud's (",
+                         cloud.crs.name(), "); resample the DTM into the cloud's CRS"));
+    result.heightSource = "dtm";
+    detail::parallelFor(n, threads, 1 << 16, [&](std::size_t b, std::size_t e, int) {
+      for (std::size_t i = b; i < e; ++i) {
+        const auto ground = sampleBilinear(*dtm, cloud.x[i], cloud.y[i]);
+        hag[i] = ground ? float((cloud.z[i] - *ground) * vToM)
+                        : std::numeric_limits<float>::quiet_NaN();
+      }
+    });
+  } else if (const ExtraDimension* extra = cloud.findExtra("HeightAboveGround")) {
+    result.heightSource = "HeightAboveGround";
+    for (std::size_t i = 0; i < n; ++i) {
+      const double v = extra->values[i];
+      hag[i] = (extra->noData && v == *extra->noData) || !std::isfinite(v)
+                   ? std::numeric_limits<float>::quiet_NaN()
+                   : float(v);
+    }
+  } else {
+    throw Error(concat(kStage, ": no height above ground: give a DTM (--dtm) or a cloud"
+                               " normalized by `lisar normalize` (HeightAboveGround)"));
+  }
+  for (float h : hag)
+    if (std::isnan(h)) ++result.pointsWithoutHeight;
+
+  // Returns and pulses.
+  result.returnsAvailable = cloud.hasReturns();
+  if (result.returnsAvailable) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto rn = cloud.returnNumber[i], nr = cloud.numberOfReturns[i];
+      if (rn == 0 || nr == 0 || rn > nr) ++result.badReturnNumbers;
+    }
+  }
+  std::vector<float> flDiff;
+  if (!result.returnsAvailable) {
+    result.firstLastNote = "the cloud has no return numbers";
+  } else if (!cloud.hasGpsTime()) {
+    result.firstLastNote = "the cloud has no GPS times";
+  } else {
+    const auto [lo, hi] = std::minmax_element(cloud.gpsTime.begin(), cloud.gpsTime.end());
+    if (n > 1 && *lo == *hi) {
+      result.firstLastNote = "every GPS time is the same: pulses cannot be told apart";
+    } else {
+      flDiff = firstMinusLast(cloud, hag, result);
+      result.firstLastAvailable = true;
+    }
+  }
+
+  // Regions and membership.
+  Membership membership;
+  const std::vector<std::int32_t>* none = nullptr;
+  (void)none;
+  if (options.regions.kind == RegionKind::Grid) {
+    const double cell = options.regions.gridSizeM / hToM;
+    Raster<std::int32_t> grid = makeGrid(extent, cell, concat("grid:", options.regions.gridSizeM),
+                                         options.regions.gridSizeM, options.maxRasterCells);
+    const double ox = grid.transform.t[0], oy = grid.transform.t[3], inv = 1.0 / cell;
+    std::vector<std::int32_t> cellOf(n);
+    detail::parallelFor(n, threads, 1 << 16, [&](std::size_t b, std::size_t e, int) {
+      for (std::size_t i = b; i < e; ++i) {
+        const int c = cellIndex(cloud.x[i], ox, inv, grid.cols);
+        const int r = cellIndex(oy - cloud.y[i], 0.0, inv, grid.rows);
+        cellOf[i] = r * grid.cols + c;
+      }
+    });
+    // Non-empty cells become regions, row-major.
+    for (std::int32_t c : cellOf) grid.values[std::size_t(c)] = 0;
+    std::int32_t next = 0;
+    for (std::size_t c = 0; c < grid.values.size(); ++c) {
+      if (grid.values[c] < 0) continue;
+      grid.values[c] = next++;
+      Region region;
+      region.gridCol = int(c % std::size_t(grid.cols));
+      region.gridRow = int(c / std::size_t(grid.cols));
+      region.id = concat(region.gridCol, "_", region.gridRow);
+      result.regions.push_back(std::move(region));
+    }
+    for (auto& c : cellOf) c = grid.values[std::size_t(c)];
+    membership = membershipFromIds(cellOf, result.regions.size());
+    result.regionRaster = std::move(grid);
+  } else if (options.regions.kind == RegionKind::Classes) {
+    if (!cloud.hasClassification())
+      throw Error(concat(kStage, ": --regions classes: the point cloud has no classification"));
+    std::array<std::int32_t, 256> regionOfClass;
+    regionOfClass.fill(-1);
+    for (std::uint8_t c : cloud.classification) regionOfClass[c] = 0;
+    for (int c = 0; c < 256; ++c) {
+      if (regionOfClass[c] < 0) continue;
+      regionOfClass[c] = std::int32_t(result.regions.size());
+      Region region;
+      region.id = std::to_string(c);
+      region.name = lasClassName(c);
+      region.lasClass = c;
+      result.regions.push_back(std::move(region));
+    }
+    std::vector<std::int32_t> regionOf(n);
+    for (std::size_t i = 0; i < n; ++i) regionOf[i] = regionOfClass[cloud.classification[i]];
+    membership = membershipFromIds(regionOf, result.regions.size());
+    // Raster: the most frequent class among each cell's surface points (first returns).
+    const double cell = options.rasterCellM / hToM;
+    Raster<std::int32_t> grid = makeGrid(extent, cell, concat("--cell ", options.rasterCellM),
+                                         options.rasterCellM, options.maxRasterCells);
+    const double ox = grid.transform.t[0], oy = grid.transform.t[3], inv = 1.0 / cell;
+    std::vector<std::uint64_t> keys;
+    keys.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (cloud.hasReturns() && cloud.returnNumber[i] != 1) continue;
+      const std::uint64_t c = std::uint64_t(cellIndex(cloud.x[i], ox, inv, grid.cols)) +
+                              std::uint64_t(cellIndex(oy - cloud.y[i], 0.0, inv, grid.rows)) *
+                                  std::uint64_t(grid.cols);
+      keys.push_back(c << 8 | cloud.classification[i]);
+    }
+    std::sort(keys.begin(), keys.end());
+    std::vector<std::uint32_t> best(grid.values.size(), 0);
+    for (std::size_t a = 0; a < keys.size();) {
+      std::size_t b = a;
+      while (b < keys.size() && keys[b] == keys[a]) ++b;
+      const std::size_t c = std::size_t(keys[a] >> 8);
+      if (b - a > best[c]) best[c] = std::uint32_t(b - a), grid.values[c] = regionOfClass[keys[a] & 255];
+      a = b;
+    }
+    result.regionRaster = std::move(grid);
+  } else {
+    result.regions = options.polygons;
+    const PolygonIndex index(result.regions, extent);
+    std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> pairs(threads);
+    detail::parallelFor(n, threads, 1 << 15, [&](std::size_t b, std::size_t e, int worker) {
+      auto& out = pairs[worker];
+      for (std::size_t i = b; i < e; ++i)
+        index.forEachContaining(cloud.x[i], cloud.y[i],
+                                [&](std::uint32_t r) { out.emplace_back(r, std::uint32_t(i)); });
+    });
+    membership.offsets.assign(result.regions.size() + 1, 0);
+    for (const auto& list : pairs)
+      for (const auto& [r, i] : list) ++membership.offsets[r + 1];
+    for (std::size_t r = 0; r < result.regions.size(); ++r)
+      membership.offsets[r + 1] += membership.offsets[r];
+    membership.members.resize(membership.offsets.back());
+    std::vector<std::uint64_t> cursor(membership.offsets.begin(), membership.offsets.end() - 1);
+    for (const auto& list : pairs)
+      for (const auto& [r, i] : list) membership.members[cursor[r]++] = i;
+    for (std::size_t r = 0; r < result.regions.size(); ++r)
+      std::sort(membership.members.begin() + std::ptrdiff_t(membership.offsets[r]),
+                membership.members.begin() + std::ptrdiff_t(membership.offsets[r + 1]));
+    // Raster: the first polygon (file order) containing each cell centre.
+    const double cell = options.rasterCellM / hToM;
+    Raster<std::int32_t> grid = makeGrid(extent, cell, concat("--cell ", options.rasterCellM),
+                                         options.rasterCellM, options.maxRasterCells);
+    detail::parallelFor(std::size_t(grid.rows), threads, 16, [&](std::size_t b, std::size_t e, int) {
+      for (std::size_t row = b; row < e; ++row)
+        for (int col = 0; col < grid.cols; ++col) {
+          const double x = grid.transform.worldX(col + 0.5, double(row) + 0.5);
+          const double y = grid.transform.worldY(col + 0.5, double(row) + 0.5);
+          std::int32_t found = -1;
+          index.forEachContaining(x, y, [&](std::uint32_t r) {
+            if (found < 0) found = std::int32_t(r);
+          });
+          grid.at(col, int(row)) = found;
+        }
+    });
+    result.regionRaster = std::move(grid);
+  }
+  result.regionRaster.crsWkt = result.crsWkt;
+
+  // Per-region statistics.
+  result.stats.resize(result.regions.size());
+  const bool returns = result.returnsAvailable;
+  struct Scratch {
+    std::vector<double> x, y, h, firstH;
+  };
+  std::vector<Scratch> scratch(threads);
+  const double noise2 = options.rangeNoiseM * options.rangeNoiseM;
+  detail::parallelFor(result.regions.size(), threads, 64, [&](std::size_t b, std::size_t e,
+                                                               int worker) {
+    Scratch& s = scratch[worker];
+    for (std::size_t r = b; r < e; ++r) {
+      RegionStats& st = result.stats[r];
+      s.x.clear(), s.y.clear(), s.h.clear(), s.firstH.clear();
+      double flSum = 0, flMax = -INFINITY;
+      for (std::uint64_t k = membership.offsets[r]; k < membership.offsets[r + 1]; ++k) {
+        const std::uint32_t i = membership.members[k];
+        ++st.points;
+        const bool hasHeight = !std::isnan(hag[i]);
+        if (hasHeight) ++st.heightPoints;
+        bool first = true, last = true, valid = true;
+        if (returns) {
+          const auto rn = cloud.returnNumber[i], nr = cloud.numberOfReturns[i];
+          valid = rn != 0 && nr != 0 && rn <= nr;
+          first = valid && rn == 1;
+          last = valid && rn == nr;
+        }
+        const bool surface = !returns || options.surface == SurfacePoints::All ||
+                             (options.surface == SurfacePoints::First ? first : last);
+        if (surface && hasHeight) {
+          s.x.push_back(cloud.x[i] * hToM);
+          s.y.push_back(cloud.y[i] * hToM);
+          s.h.push_back(hag[i]);
+        }
+        if (returns && first) {
+          ++st.pulses;
+          if (cloud.numberOfReturns[i] > 1) {
+            ++st.multiPulses;
+            if (!flDiff.empty() && !std::isnan(flDiff[i])) {
+              ++st.matchedPulses;
+              flSum += flDiff[i];
+              flMax = std::max(flMax, double(flDiff[i]));
+            }
+          }
+          if (hasHeight) s.firstH.push_back(hag[i]);
+        }
+      }
+      st.surfacePoints = s.h.size();
+      st.estimated = st.surfacePoints >= options.minPoints;
+      if (st.estimated) {
+        const PlaneFit fit = fitPlaneResiduals(s.x, s.y, s.h);
+        st.meanHeight = fit.mean;
+        st.sigmaHRaw = fit.sigma;
+        st.sigmaHRobust = fit.robustSigma;
+        st.slopeDeg = fit.slopeDeg;
+        st.sigmaH = noise2 > 0 ? std::sqrt(std::max(0.0, fit.sigma * fit.sigma - noise2))
+                               : fit.sigma;
+        if (noise2 > 0)
+          st.sigmaHRobust =
+              std::sqrt(std::max(0.0, fit.robustSigma * fit.robustSigma - noise2));
+      }
+      if (returns && st.pulses >= options.minPoints) {
+        st.multiReturnShare = double(st.multiPulses) / double(st.pulses);
+        st.vegetated = st.multiReturnShare >= options.vegetationShare;
+        if (st.vegetated && !s.firstH.empty())
+          st.canopyHeight = percentileInPlace(s.firstH, options.canopyPercentile);
+      }
+      if (result.firstLastAvailable && st.matchedPulses > 0) {
+        st.firstLastMean = flSum / double(st.matchedPulses);
+        st.firstLastMax = flMax;
+      }
+    }
+  });
+  return result;
+}
+
+}  // namespace lisar::roughness
