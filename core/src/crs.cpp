@@ -129,6 +129,17 @@ double Crs::verticalToMetre() const {
   return impl_->srs.IsGeographic() ? 1.0 : horizontalToMetre();
 }
 
+Crs Crs::withMetreUnits() const {
+  if (!impl_ || !impl_->srs.IsProjected() || horizontalToMetre() == 1.0) return *this;
+  auto impl = std::make_unique<Impl>();
+  impl->srs = impl_->srs;
+  if (impl->srs.SetLinearUnitsAndUpdateParameters(SRS_UL_METER, 1.0) != OGRERR_NONE)
+    throw Error(concat("cannot express ", name(), " in metres"));
+  Crs crs;
+  crs.impl_ = finish(std::move(impl));
+  return crs;
+}
+
 namespace {
 OGRSpatialReference& wgs84() {
   static OGRSpatialReference* srs = [] {

@@ -73,6 +73,17 @@ TEST(Crs, FeetUnitsAndGeodeticRoundTrip) {
   EXPECT_THROW(Crs::fromUserString("not a crs"), Error);
 }
 
+TEST(Crs, MetreVersionOfAFeetCrsPlacesPointsIdentically) {
+  const Crs ft = Crs::fromEpsg(2994);  // Oregon Lambert, international feet
+  const Crs m = ft.withMetreUnits();
+  EXPECT_DOUBLE_EQ(m.horizontalToMetre(), 1.0);
+  const auto llFeet = ft.geodeticFromNative(636500.0, 849200.0);
+  const auto llMetre = m.geodeticFromNative(636500.0 * 0.3048, 849200.0 * 0.3048);
+  EXPECT_NEAR(llFeet[0], llMetre[0], 1e-9);
+  EXPECT_NEAR(llFeet[1], llMetre[1], 1e-9);
+  EXPECT_EQ(Crs::fromEpsg(32632).withMetreUnits().epsg().value_or(0), 32632);
+}
+
 TEST(LocalFrame, EnuRoundTripAtUtmScale) {
   LocalFrame frame(48.78, 9.18, 250.0);
   const auto enu = frame.enuFromGeodetic(48.781, 9.181, 260.0);

@@ -34,6 +34,10 @@ class Crs {
   std::string verticalUnits() const;
   double verticalToMetre() const;
 
+  // The same projection with metre units (false easting/northing converted), for stages that
+  // work in metres; the CRS itself when it is already metric or empty.
+  Crs withMetreUnits() const;
+
   // Geodetic latitude, longitude (degrees) of a point in this CRS's native units.
   std::array<double, 2> geodeticFromNative(double x, double y) const;
   // Native coordinates of a geodetic point.
