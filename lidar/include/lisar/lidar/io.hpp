@@ -18,6 +18,8 @@
 //   5. ReadOptions::crsOverride; else no CRS (local stages still work).
 // LAS records not kept in PointCloud: classification flags (synthetic/key-point/withheld),
 // scanner channel, scan direction, edge of flight line, NIR, waveform packets.
+// Scan angles: PF 0-5 store whole degrees, PF 6-10 steps of 0.006 degree, so writing a PF 0-5
+// cloud as PF 6/7 moves a scan angle by at most 0.003 degree (17 is not a multiple of 0.006).
 #include <array>
 #include <filesystem>
 #include <functional>
