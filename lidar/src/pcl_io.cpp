@@ -223,10 +223,12 @@ pcl::PCLPointCloud2 toPcl(const PointCloud& c, bool packedRgb) {
 }
 
 void checkFinite(const std::filesystem::path& path, const PointCloud& c) {
+  const std::vector<double>* axes[3] = {&c.x, &c.y, &c.z};
+  static const char* const names[3] = {"x", "y", "z"};
   for (std::size_t i = 0; i < c.size(); ++i)
-    if (!std::isfinite(c.x[i]) || !std::isfinite(c.y[i]) || !std::isfinite(c.z[i]))
-      throw Error(concat(path.string(), ": point ", i, ": coordinates (", c.x[i], ", ", c.y[i],
-                         ", ", c.z[i], ") are not finite"));
+    for (int a = 0; a < 3; ++a)
+      if (!std::isfinite((*axes[a])[i]))
+        throw Error(concat(path.string(), ": point ", i, ": ", names[a], " is ", (*axes[a])[i]));
 }
 
 }  // namespace
