@@ -42,10 +42,11 @@ std::string csvField(const std::string& s) {
   return out + "\"";
 }
 
-std::string formatReal(double v) {
+// Six significant digits for statistics; coordinates (UTM-size) to the millimetre.
+std::string formatReal(double v, bool coordinate) {
   if (!std::isfinite(v)) return "";
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", v);
+  char buffer[48];
+  std::snprintf(buffer, sizeof buffer, coordinate ? "%.3f" : "%.6g", v);
   return buffer;
 }
 
@@ -249,7 +250,7 @@ std::vector<std::filesystem::path> writeRoughnessOutputs(const RoughnessResult& 
         const Column& c = columns[k];
         if (k) csv += ",";
         if (c.type == Column::Real)
-          csv += formatReal(c.real[r]);
+          csv += formatReal(c.real[r], c.name == "centre_x" || c.name == "centre_y");
         else if (c.type == Column::Integer)
           csv += std::to_string(c.integer[r]);
         else
