@@ -108,21 +108,42 @@ std::vector<std::uint8_t> smrfGround(const PointCloud& cloud,
     provisional = zMin;  // every cell an object cannot happen (the lowest cell never is)
     grid::inpaint(provisional, cols, rows);
   }
-  const std::vector<float> slope = grid::slope(provisional, cols, rows, o.cell);
   // 5. Classification by the distance to the provisional surface.
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!usable(i)) continue;
-    const double fc = std::clamp((cloud.x[i] - minX) / cellNative - 0.5, 0.0, double(cols - 1));
-    const double fr = std::clamp((cloud.y[i] - minY) / cellNative - 0.5, 0.0, double(rows - 1));
-    const int c0 = int(fc), r0 = int(fr);
-    const int c1 = std::min(c0 + 1, cols - 1), r1 = std::min(r0 + 1, rows - 1);
-    const double wc = fc - c0, wr = fr - r0;
-    auto at = [&](int c, int r) { return double(provisional[std::size_t(r) * cols + c]); };
-    const double surfaceZ = (1 - wr) * ((1 - wc) * at(c0, r0) + wc * at(c1, r0)) +
-                            wr * ((1 - wc) * at(c0, r1) + wc * at(c1, r1));
-    const double z = (cloud.z[i] - minZ) * v2m;
-    const double allowed = o.threshold + o.scalar * slope[cellOf(i)];
-    ground[i] = std::fabs(z - surfaceZ) <= allowed;
+  auto classify = [&](const std::vector<float>& reference) {
+    const std::vector<float> slope = grid::slope(reference, cols, rows, o.cell);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!usable(i)) continue;
+      const double fc = std::clamp((cloud.x[i] - minX) / cellNative - 0.5, 0.0, double(cols - 1));
+      const double fr = std::clamp((cloud.y[i] - minY) / cellNative - 0.5, 0.0, double(rows - 1));
+      const int c0 = int(fc), r0 = int(fr);
+      const int c1 = std::min(c0 + 1, cols - 1), r1 = std::min(r0 + 1, rows - 1);
+      const double wc = fc - c0, wr = fr - r0;
+      auto at = [&](int c, int r) { return double(reference[std::size_t(r) * cols + c]); };
+      const double surfaceZ = (1 - wr) * ((1 - wc) * at(c0, r0) + wc * at(c1, r0)) +
+                              wr * ((1 - wc) * at(c0, r1) + wc * at(c1, r1));
+      const double z = (cloud.z[i] - minZ) * v2m;
+      const double allowed = o.threshold + o.scalar * slope[cellOf(i)];
+      ground[i] = std::fabs(z - surfaceZ) <= allowed;
+    }
+  };
+  classify(provisional);
+  for (int pass = 0; pass < o.meanPasses; ++pass) {
+    // Refinement (a lisar extension, not in Pingel et al.): the minimum surface sits about
+    // 1.5 sigma below rough ground (lawns), so its upper tail fails the threshold; the mean of
+    // the accepted ground points per cell is an unbiased surface to classify against again.
+    std::vector<double> sum(cells, 0.0);
+    std::vector<std::uint32_t> count(cells, 0);
+    for (std::size_t i = 0; i < n; ++i)
+      if (ground[i]) {
+        const std::size_t c = cellOf(i);
+        sum[c] += (cloud.z[i] - minZ) * v2m;
+        ++count[c];
+      }
+    std::vector<float> mean(cells, NAN);
+    for (std::size_t c = 0; c < cells; ++c)
+      if (count[c]) mean[c] = float(sum[c] / count[c]);
+    if (!grid::inpaint(mean, cols, rows)) break;
+    classify(mean);
   }
   return ground;
 }

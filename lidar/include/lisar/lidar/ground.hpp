@@ -49,6 +49,10 @@ struct SmrfOptions {
   double threshold = 0.5;
   // Elevation scalar (metres per unit of slope): loosens the threshold on steep terrain.
   double scalar = 1.25;
+  // Refinement passes (a lisar extension; 0 = Pingel's SMRF exactly): classify again against
+  // the per-cell MEAN of the points accepted so far instead of the minimum surface, which sits
+  // below rough ground.
+  int meanPasses = 0;
 };
 
 // PCL progressive morphological filter parameters (PCL's names; lengths in metres).

@@ -1,0 +1,287 @@
+// Ground / DTM / normalize: speed and accuracy.
+//
+//   bench_ground [--points N] [--runs R] [--pmf-points M] [--las FILE]... [--no-city] [--no-pmf]
+//                [--smrf-threshold T] [--smrf-slope S] [--smrf-window W] [--smrf-mean-passes P]
+//
+// City (default 10 M points): the synthetic city (synth.hpp) scanned once and cached as LAS in
+// $TMPDIR; then read + SMRF + DTM (1 m) + normalize timed (median of R runs), end-to-end points
+// per second, PMF (PCL) timed on a corner crop of about M points beside SMRF on the same crop.
+// Accuracy against the city's truth: Type I / II / total (reference ground = classes 2, 9 water
+// and 11 road: the bare-earth surface), DTM RMSE by land use (cell mean of the true terrain),
+// share of non-ground points with height above ground < -0.2 m.
+// --las FILE: the same accuracy figures on a real file against its own class 2.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "lisar/lidar/dtm.hpp"
+#include "lisar/lidar/ground.hpp"
+#include "lisar/lidar/io.hpp"
+#include "lisar/lidar/normalize.hpp"
+#include "lisar/lidar/synth.hpp"
+
+namespace {
+
+lisar::SmrfOptions gSmrf;  // from the command line (defaults: the library's)
+
+using Clock = std::chrono::steady_clock;
+double seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+std::vector<std::uint8_t> referenceGround(const lisar::PointCloud& c, bool synthetic) {
+  std::vector<std::uint8_t> ref(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const int k = c.classification[i];
+    ref[i] = k == 2 || (synthetic && (k == 9 || k == 11));
+  }
+  return ref;
+}
+
+void printErrors(const char* scene, const char* method, const lisar::GroundErrors& e,
+                 double secondsTaken, std::size_t points) {
+  std::printf("| %-22s | %-5s | %7.2f%% | %7.2f%% | %7.2f%% | %8.3f s | %6.2f M/s |\n", scene,
+              method, 100 * e.typeI(), 100 * e.typeII(), 100 * e.total(), secondsTaken,
+              points / secondsTaken / 1e6);
+}
+
+// Share of reference non-ground points with HeightAboveGround < -0.2 m (nodata excluded).
+void printNegatives(const char* scene, const lisar::PointCloud& c,
+                    const std::vector<std::uint8_t>& ref) {
+  const lisar::ExtraDimension* hag = c.findExtra("HeightAboveGround");
+  std::size_t nonGround = 0, negative = 0, nodata = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (hag->values[i] == lisar::kHeightAboveGroundNodata) {
+      ++nodata;
+      continue;
+    }
+    if (ref[i]) continue;
+    ++nonGround;
+    negative += hag->values[i] < -0.2;
+  }
+  std::printf("%s: %zu of %zu non-ground points with HAG < -0.2 m (%.3f%%); %zu points nodata\n",
+              scene, negative, nonGround, 100.0 * negative / std::max<std::size_t>(nonGround, 1),
+              nodata);
+}
+
+lisar::PointCloud crop(const lisar::PointCloud& c, std::size_t target) {
+  // A square at the south-west corner holding about `target` points.
+  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    minX = std::min(minX, c.x[i]), maxX = std::max(maxX, c.x[i]);
+    minY = std::min(minY, c.y[i]), maxY = std::max(maxY, c.y[i]);
+  }
+  const double share = std::min(1.0, double(target) / double(c.size()));
+  const double side = std::sqrt(share) * std::max(maxX - minX, maxY - minY);
+  lisar::PointCloud out;
+  out.crs = c.crs;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c.x[i] < minX + side && c.y[i] < minY + side) {
+      out.x.push_back(c.x[i]);
+      out.y.push_back(c.y[i]);
+      out.z.push_back(c.z[i]);
+      out.classification.push_back(c.classification[i]);
+      out.returnNumber.push_back(c.returnNumber[i]);
+      out.numberOfReturns.push_back(c.numberOfReturns[i]);
+    }
+  return out;
+}
+
+void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
+  // About 11 returns per m^2 at the default 10 pulses per m^2.
+  const double extent = std::clamp(std::round(std::sqrt(double(points) / 11.0)), 100.0, 3000.0);
+  lisar::SynthOptions so;
+  so.extent = extent;
+  const lisar::SyntheticCity city = lisar::generateCity(so);
+  const char* tmp = std::getenv("TMPDIR");
+  const std::filesystem::path cache = std::filesystem::path(tmp ? tmp : "/tmp") /
+                                      ("lisar_bench_city_" + std::to_string(int(extent)) + ".las");
+  if (!std::filesystem::exists(cache)) {
+    std::printf("scanning the synthetic city (%g m) into %s ...\n", extent, cache.c_str());
+    lisar::writeLas(cache, lisar::scanCityToCloud(city));
+  }
+  std::vector<double> tRead, tGround, tDtm, tNorm;
+  lisar::PointCloud cloud;
+  std::vector<std::uint8_t> ground;
+  lisar::RasterF dtm;
+  lisar::GroundOptions go;
+  go.method = lisar::GroundMethod::Smrf;
+  go.smrf = gSmrf;
+  for (int run = 0; run < runs; ++run) {
+    const auto t0 = Clock::now();
+    cloud = lisar::readPointCloud(cache);
+    const auto t1 = Clock::now();
+    ground = lisar::classifyGround(cloud, go).isGround;
+    const auto t2 = Clock::now();
+    dtm = lisar::buildDtm(cloud, {}, &ground);
+    const auto t3 = Clock::now();
+    lisar::normalizeHeights(cloud, dtm);
+    const auto t4 = Clock::now();
+    tRead.push_back(seconds(t0, t1));
+    tGround.push_back(seconds(t1, t2));
+    tDtm.push_back(seconds(t2, t3));
+    tNorm.push_back(seconds(t3, t4));
+  }
+  const double n = double(cloud.size());
+  const double total = median(tRead) + median(tGround) + median(tDtm) + median(tNorm);
+  std::printf("\n## synthetic city %g m x %g m, %zu points, median of %d runs\n\n", extent, extent,
+              cloud.size(), runs);
+  std::printf("| stage | seconds | M points/s |\n| --- | --- | --- |\n");
+  auto row = [&](const char* name, double s) { std::printf("| %s | %.3f | %.2f |\n", name, s, n / s / 1e6); };
+  row("read LAS", median(tRead));
+  row("ground (smrf)", median(tGround));
+  row("dtm 1 m + TIN fill", median(tDtm));
+  row("normalize", median(tNorm));
+  row("end to end", total);
+
+  const std::vector<std::uint8_t> ref = referenceGround(cloud, true);
+  std::printf("\n| scene | method | Type I | Type II | total | time | speed |\n");
+  std::printf("| --- | --- | --- | --- | --- | --- | --- |\n");
+  printErrors("city (all)", "smrf", lisar::compareGround(ref, ground), median(tGround),
+              cloud.size());
+  if (pmfPoints > 0) {
+    const lisar::PointCloud part = crop(cloud, pmfPoints);
+    const std::vector<std::uint8_t> partRef = referenceGround(part, true);
+    lisar::GroundOptions pg = go;
+    auto a = Clock::now();
+    const auto smrf = lisar::classifyGround(part, pg).isGround;
+    auto b = Clock::now();
+    pg.method = lisar::GroundMethod::Pmf;
+    const auto pmf = lisar::classifyGround(part, pg).isGround;
+    auto c = Clock::now();
+    char name[64];
+    std::snprintf(name, sizeof name, "city crop %zu pts", part.size());
+    printErrors(name, "smrf", lisar::compareGround(partRef, smrf), seconds(a, b), part.size());
+    printErrors(name, "pmf", lisar::compareGround(partRef, pmf), seconds(b, c), part.size());
+    std::printf("PMF / SMRF time on the crop: %.1fx\n", seconds(b, c) / seconds(a, b));
+  }
+  // DTM RMSE against the cell mean of the true terrain (4 x 4 samples), by the true land use.
+  // Meadow and crop carry no class-2 truth points (their points are low vegetation), so the
+  // DTM there is what the filter accepted; the mound (6 m, 37-degree flanks) is in meadows.
+  const double originX = city.options().originE, originY = city.options().originN;
+  std::map<std::string, std::pair<double, std::size_t>> errors;
+  std::size_t missing = 0;
+  for (int r = 0; r < dtm.rows; ++r)
+    for (int col = 0; col < dtm.cols; ++col) {
+      const double cx = dtm.transform.worldX(col + 0.5, r + 0.5) - originX;
+      const double cy = dtm.transform.worldY(col + 0.5, r + 0.5) - originY;
+      if (cx < 0.5 || cy < 0.5 || cx > extent - 0.5 || cy > extent - 0.5) continue;
+      const float v = dtm.at(col, r);
+      if (dtm.isNodata(v)) {
+        ++missing;
+        continue;
+      }
+      double truth = 0;
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i)
+          truth += city.terrainHeight(cx + (i - 1.5) * dtm.transform.cellWidth() / 4,
+                                      cy + (j - 1.5) * dtm.transform.cellWidth() / 4);
+      truth /= 16;
+      const std::string& kind = city.region(city.regionAt(cx, cy)).className;
+      const bool open = kind == "road" || kind == "ground" || kind == "water";
+      for (const std::string& key : {kind, std::string(open ? "OPEN (road+ground+water)" : "")})
+        if (!key.empty()) {
+          errors[key].first += (v - truth) * (v - truth);
+          ++errors[key].second;
+        }
+    }
+  std::printf("\nDTM (smrf ground, 1 m, cell mean, TIN-filled) RMSE vs truth; %zu cells nodata\n\n"
+              "| land use | RMSE m | cells |\n| --- | --- | --- |\n", missing);
+  for (const auto& [kind, e] : errors)
+    std::printf("| %s | %.3f | %zu |\n", kind.c_str(), std::sqrt(e.first / e.second), e.second);
+  std::vector<std::uint8_t> byFilter(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) byFilter[i] = ground[i];
+  printNegatives("city normalize, non-ground by the truth", cloud, ref);
+  printNegatives("city normalize, non-ground by smrf", cloud, byFilter);
+}
+
+void lasBench(const std::string& path, bool withPmf) {
+  lisar::PointCloud cloud = lisar::readPointCloud(path);
+  if (!cloud.hasClassification()) {
+    std::printf("%s: no classification, skipped\n", path.c_str());
+    return;
+  }
+  const std::vector<std::uint8_t> ref = referenceGround(cloud, false);
+  // Reference heights: many of autzen's class-1 points lie on the ground itself, so the errors
+  // are also given over the reference objects at least 0.5 m above the class-2 DTM.
+  lisar::PointCloud copy = cloud;
+  lisar::normalizeHeights(copy, lisar::buildDtm(cloud, {}, &ref));
+  const std::vector<double>& refHag = copy.findExtra("HeightAboveGround")->values;
+  std::vector<std::uint8_t> clear(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) clear[i] = ref[i] || refHag[i] >= 0.5;
+  std::printf("\n## %s (%zu points, %zu class 2), against its own class 2\n\n", path.c_str(),
+              cloud.size(), std::size_t(std::count(ref.begin(), ref.end(), 1)));
+  std::printf("| scene | method | Type I | Type II | total | time | speed |\n");
+  std::printf("| --- | --- | --- | --- | --- | --- | --- |\n");
+  const std::string scene = std::filesystem::path(path).filename().string();
+  lisar::GroundOptions go;
+  go.smrf = gSmrf;
+  std::vector<std::uint8_t> smrf;
+  for (auto method : {lisar::GroundMethod::Smrf, lisar::GroundMethod::Pmf}) {
+    if (method == lisar::GroundMethod::Pmf && !withPmf) continue;
+    go.method = method;
+    const auto a = Clock::now();
+    auto g = lisar::classifyGround(cloud, go).isGround;
+    const auto b = Clock::now();
+    printErrors(scene.c_str(), lisar::toString(method).c_str(), lisar::compareGround(ref, g),
+                seconds(a, b), cloud.size());
+    printErrors((scene + " obj>=0.5m").c_str(), lisar::toString(method).c_str(),
+                lisar::compareGround(ref, g, clear), seconds(a, b), cloud.size());
+    if (method == lisar::GroundMethod::Smrf) smrf = g;
+  }
+  printNegatives((scene + " normalize (DTM from its class 2)").c_str(), copy, ref);
+  lisar::normalizeHeights(cloud, lisar::buildDtm(cloud, {}, &smrf));
+  printNegatives((scene + " normalize (DTM from smrf), non-ground by class").c_str(), cloud, ref);
+  printNegatives((scene + " normalize (DTM from smrf), non-ground by smrf").c_str(), cloud, smrf);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::size_t points = 10'000'000, pmfPoints = 1'000'000;
+  int runs = 3;
+  bool city = true, withPmf = true;
+  std::vector<std::string> las;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&] {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "bench_ground: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return std::string(argv[++i]);
+    };
+    if (a == "--points") points = std::size_t(std::stod(next()));
+    else if (a == "--runs") runs = std::stoi(next());
+    else if (a == "--pmf-points") pmfPoints = std::size_t(std::stod(next()));
+    else if (a == "--las") las.push_back(next());
+    else if (a == "--no-city") city = false;
+    else if (a == "--no-pmf") withPmf = false;
+    else if (a == "--smrf-threshold") gSmrf.threshold = std::stod(next());
+    else if (a == "--smrf-slope") gSmrf.slope = std::stod(next());
+    else if (a == "--smrf-window") gSmrf.maxWindow = std::stod(next());
+    else if (a == "--smrf-mean-passes") gSmrf.meanPasses = std::stoi(next());
+    else {
+      std::fprintf(stderr, "bench_ground: unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  try {
+    for (const auto& f : las) lasBench(f, withPmf);
+    if (city) cityBench(points, runs, withPmf ? pmfPoints : 0);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_ground: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
