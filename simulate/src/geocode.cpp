@@ -30,13 +30,14 @@ Vec3d PlaneWaveGrid::toSensor() const {
 
 std::array<double, 2> PlaneWaveGrid::radarFromMap(const Vec3d& p) const {
   const double a = dot(azimuthDirection(), p);
-  const double r = -dot(toSensor(), p);
+  const double r = -dot(toSensor(), p) / (groundRange ? std::sin(incidenceDeg * kDeg) : 1.0);
   return {(a - azimuth0) / azimuthSpacing, (r - range0) / rangeSpacing};
 }
 
 std::array<double, 2> PlaneWaveGrid::mapFromRadar(double row, double col, double z) const {
   const double a = azimuth0 + row * azimuthSpacing;
-  const double r = range0 + col * rangeSpacing;
+  const double r =
+      (range0 + col * rangeSpacing) * (groundRange ? std::sin(incidenceDeg * kDeg) : 1.0);
   // -u.P = sin(theta) (l.P) - cos(theta) z  =>  l.P = (r + cos(theta) z) / sin(theta)
   const double along = (r + std::cos(incidenceDeg * kDeg) * z) / std::sin(incidenceDeg * kDeg);
   const Vec3d f = azimuthDirection(), l = lookDirection();
@@ -44,8 +45,8 @@ std::array<double, 2> PlaneWaveGrid::mapFromRadar(double row, double col, double
 }
 
 std::optional<std::array<double, 2>> mapFromRadarOnDtm(const PlaneWaveGrid& grid, double row,
-                                                      double col, const RasterF& dtm,
-                                                      double zToMetre) {
+                                                       double col, const RasterF& dtm,
+                                                       double zToMetre) {
   // Start from the DTM's mean height (a coarse subsample), then iterate on the local height.
   double sum = 0.0;
   std::size_t count = 0;
@@ -69,7 +70,7 @@ std::optional<std::array<double, 2>> mapFromRadarOnDtm(const PlaneWaveGrid& grid
 }
 
 std::vector<RasterF> geocodeLayers(const PlaneWaveGrid& grid, const std::vector<RadarLayer>& layers,
-                                   const RasterF& dtm, double zToMetre) {
+                                   const RasterF& dtm, double zToMetre, double xyToMetre) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::vector<RasterF> out;
   for (const auto& layer : layers) {
@@ -88,7 +89,7 @@ std::vector<RasterF> geocodeLayers(const PlaneWaveGrid& grid, const std::vector<
       if (dtm.isNodata(h)) continue;
       const double x = dtm.transform.worldX(col + 0.5, row + 0.5);
       const double y = dtm.transform.worldY(col + 0.5, row + 0.5);
-      const auto rc = grid.radarFromMap({x, y, h * zToMetre});
+      const auto rc = grid.radarFromMap({x * xyToMetre, y * xyToMetre, h * zToMetre});
       const double fr = rc[0], fc = rc[1];
       if (!(fr >= -0.5 && fc >= -0.5 && fr <= grid.rows - 0.5 && fc <= grid.cols - 0.5)) continue;
       for (std::size_t k = 0; k < layers.size(); ++k) {

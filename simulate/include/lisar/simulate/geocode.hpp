@@ -17,6 +17,7 @@ namespace lisar {
 struct PlaneWaveGrid {
   double headingDeg = 0, incidenceDeg = 35;
   bool rightLooking = true;
+  bool groundRange = false;  // columns in ground range: coordinate -u.P / sin(theta)
   int rows = 0, cols = 0;
   double azimuth0 = 0, range0 = 0, azimuthSpacing = 1, rangeSpacing = 1;
 
@@ -44,7 +45,9 @@ struct RadarLayer {
   const std::vector<float>* values;
   bool bilinear = true;
 };
+// xyToMetre scales the map grid's coordinates into the radar frame's metres (a map in feet).
 std::vector<RasterF> geocodeLayers(const PlaneWaveGrid& grid, const std::vector<RadarLayer>& layers,
-                                   const RasterF& dtm, double zToMetre = 1.0);
+                                   const RasterF& dtm, double zToMetre = 1.0,
+                                   double xyToMetre = 1.0);
 
 }  // namespace lisar

@@ -1,0 +1,486 @@
+#include "lisar/pipeline/pipeline.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+
+#include "lisar/core/atomic_file.hpp"
+#include "lisar/core/crs.hpp"
+#include "lisar/core/error.hpp"
+#include "lisar/core/json_options.hpp"
+#include "lisar/core/progress.hpp"
+#include "lisar/core/raster.hpp"
+#include "lisar/lidar/dsm.hpp"
+#include "lisar/lidar/dtm.hpp"
+#include "lisar/lidar/ground.hpp"
+#include "lisar/lidar/io.hpp"
+#include "lisar/lidar/normalize.hpp"
+#include "lisar/lidar/synth.hpp"
+#include "lisar/mesh/ply_io.hpp"
+#include "lisar/mesh/raster_mesh.hpp"
+#include "lisar/pipeline/acquisition.hpp"
+#include "lisar/roughness/bands.hpp"
+#include "lisar/roughness/estimate.hpp"
+#include "lisar/roughness/outputs.hpp"
+#include "lisar/simulate/geocode.hpp"
+#include "lisar/simulate/outputs.hpp"
+#include "lisar/simulate/renderer.hpp"
+#include "lisar/simulate/sensor.hpp"
+
+namespace lisar::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+json defaultScene() {
+  // Each value is the default; the comments in docs/PIPELINE.md say what each key means.
+  return json{
+      {"input", "synthetic"},  // a LAS/PCD/PLY file, or "synthetic" for the built-in city
+      {"output", "lisar_out"},
+      {"crs", ""},  // "EPSG:n" for a cloud without a CRS (the file's CRS wins otherwise)
+      {"synthetic", {{"seed", 1}, {"extent", 200.0}, {"density", 6.0}}},
+      {"ground",
+       {{"method", "auto"},
+        {"all_returns", false},
+        {"smrf",
+         {{"cell", 1.0}, {"slope", 0.15}, {"max_window", 18.0}, {"threshold", 0.5},
+          {"scalar", 1.25}}}}},
+      {"dtm", {{"resolution", 1.0}}},
+      {"roughness",
+       {{"regions", "grid:10"},
+        {"min_points", 10},
+        {"surface", "first"},
+        {"range_noise_m", 0.0},
+        {"noise_floor_m", 0.05}}},
+      {"mesh",
+       {{"resolution", 1.0},
+        {"max_error", 0.5},
+        {"max_triangles", 0},
+        {"walls", true},
+        {"wall_min_height", 2.0},
+        {"wall_min_slope_deg", 60.0}}},
+      {"sensor",
+       {{"incidence_deg", 35.0},
+        {"heading_deg", 0.0},
+        {"look", "right"},
+        {"band", "X"},
+        {"azimuth_spacing_m", 0.5},
+        {"range_spacing_m", 0.5},
+        {"range", "slant"},
+        {"looks", 1},
+        {"seed", 0},
+        {"oversampling", 2},
+        {"double_bounce", true},
+        {"speckle", true},
+        {"psf", false}}},
+      {"acquisition", defaultAcquisition()},
+      {"products", {{"geocode_resolution_m", 0.0}}},  // 0: the DTM's resolution
+  };
+}
+
+namespace {
+
+// Merges user values into defaults; unknown keys are errors naming their path. The sensor object
+// is validated by the simulate module's own parser (it accepts more keys than the defaults show).
+void mergeStrict(json& base, const json& user, const std::string& path) {
+  if (!user.is_object()) throw Error(concat(path, ": expected a JSON object"));
+  for (const auto& [key, value] : user.items()) {
+    const std::string where = path.empty() ? key : path + "." + key;
+    if (!base.contains(key)) {
+      if (path == "sensor" || path == "acquisition.orbit") {
+        base[key] = value;
+        continue;
+      }
+      throw Error(concat("unknown key '", where, "'"));
+    }
+    json& slot = base[key];
+    if (slot.is_object() && where != "sensor") {
+      mergeStrict(slot, value, where);
+    } else if (slot.is_object()) {
+      for (const auto& [k, v] : value.items()) slot[k] = v;
+    } else {
+      const bool numeric = slot.is_number() && value.is_number();
+      if (!numeric && slot.type() != value.type() && !slot.is_null())
+        throw Error(concat("key '", where, "': expected ", slot.type_name(), ", got ",
+                           value.type_name()));
+      slot = value;
+    }
+  }
+}
+
+struct Context {
+  json scene;
+  fs::path baseDir, out;
+  fs::path cloud;  // the input cloud (after synth)
+  Acquisition acquisition;
+  std::string band;  // the roughness band that gives the renderer its materials
+};
+
+class Stage {
+ public:
+  virtual ~Stage() = default;
+  virtual const char* name() const = 0;
+  virtual const char* description() const = 0;
+  virtual std::vector<fs::path> inputs(const Context& c) const = 0;
+  virtual std::vector<fs::path> outputs(const Context& c) const = 0;
+  virtual json options(const Context& c) const = 0;
+  // Runs the stage; returns a one-line note for the summary.
+  virtual std::string run(Context& c) = 0;
+};
+
+template <class T>
+T opt(const json& object, const char* key) {
+  return object.at(key).get<T>();
+}
+
+PointCloud readCloud(const fs::path& path) { return readPointCloud(path); }
+
+class SynthStage final : public Stage {
+ public:
+  const char* name() const override { return "synth"; }
+  const char* description() const override { return "generate the synthetic city and its LiDAR"; }
+  std::vector<fs::path> inputs(const Context&) const override { return {}; }
+  std::vector<fs::path> outputs(const Context& c) const override {
+    return {c.out / "synth" / "cloud.las"};
+  }
+  json options(const Context& c) const override { return c.scene["synthetic"]; }
+  std::string run(Context& c) override {
+    const json& o = c.scene["synthetic"];
+    SynthOptions synth;
+    synth.seed = opt<std::uint64_t>(o, "seed");
+    synth.extent = opt<double>(o, "extent");
+    synth.density = opt<double>(o, "density");
+    const SyntheticCity city = generateCity(synth);
+    const SynthScanStats stats = writeCity(city, c.out / "synth");
+    return concat(city.buildings().size(), " buildings, ", stats.points, " points");
+  }
+};
+
+class GroundStage final : public Stage {
+ public:
+  const char* name() const override { return "ground"; }
+  const char* description() const override {
+    return "classify ground points (class 2); clouds in feet become metres";
+  }
+  std::vector<fs::path> inputs(const Context& c) const override { return {c.cloud}; }
+  std::vector<fs::path> outputs(const Context& c) const override { return {c.out / "ground.las"}; }
+  json options(const Context& c) const override {
+    return {{"ground", c.scene["ground"]}, {"crs", c.scene["crs"]}};
+  }
+  std::string run(Context& c) override {
+    ReadOptions read;
+    if (const std::string crs = c.scene["crs"]; !crs.empty()) read.crsOverride = Crs::fromUserString(crs);
+    PointCloud cloud = readPointCloud(c.cloud, read);
+    if (cloud.empty()) throw Error(concat(c.cloud.string(), ": the cloud has no points"));
+    std::string note;
+    const double hf = cloud.crs.horizontalToMetre(), vf = cloud.crs.verticalToMetre();
+    if (hf != 1.0 || vf != 1.0) {
+      for (std::size_t i = 0; i < cloud.size(); ++i) {
+        cloud.x[i] *= hf;
+        cloud.y[i] *= hf;
+        cloud.z[i] *= vf;
+      }
+      note = concat("converted from ", cloud.crs.horizontalUnits(), " to metres; ");
+      cloud.crs = cloud.crs.withMetreUnits();
+    }
+    const json& g = c.scene["ground"];
+    GroundOptions options;
+    options.method = groundMethodFromString(opt<std::string>(g, "method"));
+    options.allReturns = opt<bool>(g, "all_returns");
+    const json& s = g["smrf"];
+    options.smrf.cell = opt<double>(s, "cell");
+    options.smrf.slope = opt<double>(s, "slope");
+    options.smrf.maxWindow = opt<double>(s, "max_window");
+    options.smrf.threshold = opt<double>(s, "threshold");
+    options.smrf.scalar = opt<double>(s, "scalar");
+    const GroundResult result = classifyGround(cloud, options);
+    applyGroundClasses(cloud, result.isGround);
+    writeLas(c.out / "ground.las", cloud);
+    return note + concat(result.groundCount, " of ", cloud.size(), " points ground (",
+                         toString(result.methodUsed), ")");
+  }
+};
+
+class DtmStage final : public Stage {
+ public:
+  const char* name() const override { return "dtm"; }
+  const char* description() const override { return "TIN-filled terrain model from ground"; }
+  std::vector<fs::path> inputs(const Context& c) const override { return {c.out / "ground.las"}; }
+  std::vector<fs::path> outputs(const Context& c) const override { return {c.out / "dtm.tif"}; }
+  json options(const Context& c) const override { return c.scene["dtm"]; }
+  std::string run(Context& c) override {
+    const PointCloud cloud = readCloud(c.out / "ground.las");
+    DtmOptions options;
+    options.resolution = opt<double>(c.scene["dtm"], "resolution");
+    DtmStats stats;
+    const RasterF dtm = buildDtm(cloud, options, nullptr, &stats);
+    writeDtm(c.out / "dtm.tif", dtm, "metre");
+    return concat(dtm.cols, " x ", dtm.rows, " cells, ", stats.cellsFilled, " filled by the TIN");
+  }
+};
+
+class NormalizeStage final : public Stage {
+ public:
+  const char* name() const override { return "normalize"; }
+  const char* description() const override { return "height above ground for every point"; }
+  std::vector<fs::path> inputs(const Context& c) const override {
+    return {c.out / "ground.las", c.out / "dtm.tif"};
+  }
+  std::vector<fs::path> outputs(const Context& c) const override {
+    return {c.out / "normalized.las"};
+  }
+  json options(const Context&) const override { return json::object(); }
+  std::string run(Context& c) override {
+    PointCloud cloud = readCloud(c.out / "ground.las");
+    const RasterF dtm = readRasterF(c.out / "dtm.tif");
+    const NormalizeResult result = normalizeHeights(cloud, dtm);
+    writeLas(c.out / "normalized.las", cloud);
+    return concat(result.points, " points, ", result.withoutGround, " without ground height");
+  }
+};
+
+class RoughnessStage final : public Stage {
+ public:
+  const char* name() const override { return "roughness"; }
+  const char* description() const override { return "per-region roughness and materials"; }
+  std::vector<fs::path> inputs(const Context& c) const override {
+    return {c.out / "normalized.las", c.out / "dtm.tif"};
+  }
+  std::vector<fs::path> outputs(const Context& c) const override {
+    return {c.out / "roughness" / "materials.json",
+            c.out / "roughness" / ("material_" + c.band + ".tif")};
+  }
+  json options(const Context& c) const override {
+    return {{"roughness", c.scene["roughness"]},
+            {"incidence_deg", c.acquisition.incidenceDeg}};
+  }
+  std::string run(Context& c) override {
+    const PointCloud cloud = readCloud(c.out / "normalized.las");
+    const RasterF dtm = readRasterF(c.out / "dtm.tif");
+    const json& r = c.scene["roughness"];
+    roughness::EstimateOptions estimate;
+    estimate.regions = roughness::RegionSpec::parse(opt<std::string>(r, "regions"));
+    if (estimate.regions.kind == roughness::RegionKind::Polygons) {
+      if (estimate.regions.file.is_relative()) estimate.regions.file = c.baseDir / estimate.regions.file;
+      estimate.polygons = roughness::readPolygonRegions(estimate.regions.file, cloud.crs);
+    }
+    estimate.minPoints = opt<std::size_t>(r, "min_points");
+    estimate.surface = roughness::parseSurfacePoints(opt<std::string>(r, "surface"));
+    estimate.rangeNoiseM = opt<double>(r, "range_noise_m");
+    const roughness::RoughnessResult result = roughness::estimateRoughness(cloud, &dtm, estimate);
+    roughness::OutputOptions output;
+    output.incidenceDeg = c.acquisition.incidenceDeg;
+    output.noiseFloorM = opt<double>(r, "noise_floor_m");
+    roughness::writeRoughnessOutputs(result, estimate, output, c.out / "roughness");
+    std::size_t estimated = 0;
+    for (const auto& s : result.stats) estimated += s.estimated;
+    return concat(result.regions.size(), " regions, ", estimated, " estimated");
+  }
+};
+
+class MeshStage final : public Stage {
+ public:
+  const char* name() const override { return "mesh"; }
+  const char* description() const override {
+    return "first-return DSM, greedy TIN, vertical walls, per-face materials";
+  }
+  std::vector<fs::path> inputs(const Context& c) const override {
+    return {c.out / "ground.las", c.out / "roughness" / ("material_" + c.band + ".tif")};
+  }
+  std::vector<fs::path> outputs(const Context& c) const override {
+    return {c.out / "mesh" / "dsm.tif", c.out / "mesh" / "city.ply"};
+  }
+  json options(const Context& c) const override {
+    return {{"mesh", c.scene["mesh"]}, {"band", c.band}};
+  }
+  std::string run(Context& c) override {
+    const PointCloud cloud = readCloud(c.out / "ground.las");
+    const json& m = c.scene["mesh"];
+    DsmOptions dsmOptions;
+    dsmOptions.resolution = opt<double>(m, "resolution");
+    RasterF dsm = buildDsm(cloud, dsmOptions);
+    ensureDirectory(c.out / "mesh");
+    writeGeoTiff(c.out / "mesh" / "dsm.tif", dsm);
+    const RasterF materials = readRasterF(c.out / "roughness" / ("material_" + c.band + ".tif"));
+    RasterMeshOptions options;
+    options.tin.maxError = opt<double>(m, "max_error");
+    options.tin.maxTriangles = opt<std::size_t>(m, "max_triangles");
+    options.walls = opt<bool>(m, "walls");
+    options.wall.minHeight = opt<double>(m, "wall_min_height");
+    options.wall.minSlopeDeg = opt<double>(m, "wall_min_slope_deg");
+    options.classes = &materials;
+    options.material = roughness::kMaterialNoEstimate;
+    RasterMeshReport report;
+    TriangleMesh mesh = meshFromRaster(dsm, options, &report);
+    writePly(c.out / "mesh" / "city.ply", mesh);
+    return concat(report.triangles, " triangles (", report.wallTriangles, " wall), max error ",
+                  report.maxError, " m, RMS ", report.rmsError, " m");
+  }
+};
+
+SensorConfig sceneSensor(const Context& c) {
+  json sensor = c.scene["sensor"];
+  applyAcquisition(c.acquisition, sensor);
+  if (!sensor.contains("materials")) {
+    const json materials = readJsonFile((c.out / "roughness" / "materials.json").string());
+    sensor["materials"] = materials.at("materials");
+  }
+  return parseSensor(sensor, "scene sensor");
+}
+
+class SimulateStage final : public Stage {
+ public:
+  const char* name() const override { return "simulate"; }
+  const char* description() const override { return "render the SAR image (EGL/OpenGL)"; }
+  std::vector<fs::path> inputs(const Context& c) const override {
+    return {c.out / "mesh" / "city.ply", c.out / "roughness" / "materials.json"};
+  }
+  std::vector<fs::path> outputs(const Context& c) const override {
+    return {c.out / "sar" / "image.exr", c.out / "sar" / "quicklook.png",
+            c.out / "sar" / "metadata.json"};
+  }
+  json options(const Context& c) const override {
+    json sensor = c.scene["sensor"];
+    applyAcquisition(c.acquisition, sensor);
+    return sensor;
+  }
+  std::string run(Context& c) override {
+    const TriangleMesh mesh = readPly(c.out / "mesh" / "city.ply");
+    const SensorConfig sensor = sceneSensor(c);
+    auto renderer = makeGlSarRenderer();
+    RenderStats stats;
+    const TriangleMesh warped = warpForExactGeometry(c.acquisition, mesh);
+    const SarImage image = simulate(warped, sensor, *renderer, &stats);
+    writeSimulationOutputs(c.out / "sar", image, sensor, stats);
+    return concat(image.grid.rows, " x ", image.grid.cols, " pixels, ", stats.triangles,
+                  " triangles, ", c.acquisition.geometryNote);
+  }
+};
+
+class ProductsStage final : public Stage {
+ public:
+  const char* name() const override { return "products"; }
+  const char* description() const override {
+    return "geocoded GeoTIFF in the cloud's CRS, radar axes and corner coordinates";
+  }
+  std::vector<fs::path> inputs(const Context& c) const override {
+    return {c.out / "sar" / "image.exr", c.out / "sar" / "metadata.json", c.out / "dtm.tif",
+            c.cloud};
+  }
+  std::vector<fs::path> outputs(const Context& c) const override {
+    return {c.out / "products" / "geocoded.tif", c.out / "products" / "radar.json"};
+  }
+  json options(const Context& c) const override { return c.scene["products"]; }
+  std::string run(Context& c) override {
+    return writeProducts(c.out, c.cloud, c.acquisition,
+                         opt<double>(c.scene["products"], "geocode_resolution_m"));
+  }
+};
+
+// Signature of a stage run: its options and each input's size and modification time.
+json stamp(const Stage& stage, const Context& c) {
+  json inputs = json::array();
+  for (const fs::path& p : stage.inputs(c)) {
+    std::error_code ec;
+    const auto size = fs::file_size(p, ec);
+    const auto time = fs::last_write_time(p, ec).time_since_epoch().count();
+    inputs.push_back({{"path", p.string()}, {"size", ec ? 0 : size}, {"mtime", ec ? 0 : time}});
+  }
+  return {{"stage", stage.name()}, {"options", stage.options(c)}, {"inputs", inputs}};
+}
+
+bool upToDate(const Stage& stage, const Context& c, const json& current) {
+  const fs::path stampFile = c.out / ".lisar" / (std::string(stage.name()) + ".json");
+  std::error_code ec;
+  if (!fs::exists(stampFile, ec)) return false;
+  json previous;
+  try {
+    previous = readJsonFile(stampFile.string());
+  } catch (const Error&) {
+    return false;
+  }
+  if (previous != current) return false;
+  fs::file_time_type newestInput{};
+  for (const fs::path& p : stage.inputs(c)) newestInput = std::max(newestInput, fs::last_write_time(p, ec));
+  for (const fs::path& p : stage.outputs(c)) {
+    if (!fs::exists(p, ec) || fs::last_write_time(p, ec) < newestInput) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDir,
+                                   const RunOptions& runOptions) {
+  Context c;
+  c.scene = defaultScene();
+  mergeStrict(c.scene, userScene, "");
+  c.baseDir = baseDir;
+  auto resolve = [&](const std::string& p) {
+    const fs::path path(p);
+    return path.is_absolute() ? path : baseDir / path;
+  };
+  c.out = resolve(c.scene["output"].get<std::string>());
+  ensureDirectory(c.out / ".lisar");
+  const std::string input = c.scene["input"];
+  const bool synthetic = input == "synthetic";
+  c.cloud = synthetic ? c.out / "synth" / "cloud.las" : resolve(input);
+  if (!synthetic && !fs::exists(c.cloud)) throw Error(concat(c.cloud.string(), ": no such file"));
+  c.acquisition = parseAcquisition(c.scene["acquisition"], c.scene["sensor"]);
+  c.band = roughnessBandFor(c.scene["sensor"]);
+
+  std::vector<std::unique_ptr<Stage>> stages;
+  if (synthetic) stages.push_back(std::make_unique<SynthStage>());
+  stages.push_back(std::make_unique<GroundStage>());
+  stages.push_back(std::make_unique<DtmStage>());
+  stages.push_back(std::make_unique<NormalizeStage>());
+  stages.push_back(std::make_unique<RoughnessStage>());
+  stages.push_back(std::make_unique<MeshStage>());
+  stages.push_back(std::make_unique<SimulateStage>());
+  stages.push_back(std::make_unique<ProductsStage>());
+
+  std::vector<StageSummary> summaries;
+  Progress chain("run", stages.size());
+  for (std::size_t i = 0; i < stages.size(); ++i) {
+    Stage& stage = *stages[i];
+    // The acquisition geometry needs the scene's position: resolve it once the cloud exists.
+    if (std::string(stage.name()) == "ground") resolveAcquisition(c.acquisition, c.cloud, c.scene);
+    StageSummary summary;
+    summary.name = stage.name();
+    for (const fs::path& p : stage.outputs(c)) summary.outputs.push_back(p.string());
+    const json current = stamp(stage, c);
+    const auto start = std::chrono::steady_clock::now();
+    if (!runOptions.force && upToDate(stage, c, current)) {
+      summary.status = "up to date";
+    } else {
+      std::fprintf(stderr, "lisar run: %s: %s\n", stage.name(), stage.description());
+      try {
+        summary.note = stage.run(c);
+      } catch (const Error& e) {
+        throw Error(concat("stage ", stage.name(), ": ", e.what()));
+      }
+      summary.status = "ran";
+      writeFileAtomic(c.out / ".lisar" / (std::string(stage.name()) + ".json"),
+                      stamp(stage, c).dump(2));
+    }
+    summary.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    summaries.push_back(summary);
+    chain.update(i + 1);
+  }
+  chain.finish();
+  return summaries;
+}
+
+std::vector<StageSummary> runSceneFile(const fs::path& sceneFile, const RunOptions& options) {
+  const json scene = readJsonFile(sceneFile.string());
+  try {
+    return runScene(scene, fs::absolute(sceneFile).parent_path(), options);
+  } catch (const Error& e) {
+    throw Error(concat(sceneFile.string(), ": ", e.what()));
+  }
+}
+
+}  // namespace lisar::pipeline
