@@ -1,0 +1,80 @@
+#pragma once
+// The SAR renderer interface (pbrt style: an abstract SarRenderer, one OpenGL/EGL implementation)
+// and the image it produces: layers in radar geometry, rows = azimuth lines, cols = range samples.
+#include <cstddef>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "lisar/mesh/triangle_mesh.hpp"
+#include "lisar/simulate/sensor.hpp"
+
+namespace lisar {
+
+// Pixel (row, col) centre: azimuth a = azimuth0M + row * azimuthSpacingM (a = f.P), range
+// coordinate azimuth0M + col * rangeSpacingM (-u.P in slant, -u.P / sin(theta) in ground range),
+// P in the mesh's own coordinates.
+struct SarGrid {
+  int rows = 0, cols = 0;
+  double azimuthSpacingM = 1, rangeSpacingM = 1;
+  double azimuth0M = 0, range0M = 0;
+  std::size_t cells() const { return std::size_t(rows) * std::size_t(cols); }
+  nlohmann::json toJson() const;
+};
+
+// Layers, row-major rows x cols. Powers are radar brightness (summed power / cell area): flat
+// ground of constant sigma0 reads sigma0 / sin(theta) in slant range, sigma0 in ground range.
+struct SarImage {
+  SarGrid grid;
+  std::vector<float> intensity;  // single + double, speckled when the sensor says so
+  std::vector<float> single;     // single bounce (noise free)
+  std::vector<float> doubles;    // ground double bounce (noise free)
+  std::vector<float> dominant;   // the dominant (coherent) share C of single + double
+  std::vector<float> shadow;     // share of the cell where occluded surface and nothing visible
+  std::vector<float> layover;    // share of the cell covered by surface in layover (n.e < 0)
+  std::vector<float> incidence;  // mean local incidence of the visible samples, degrees (NaN: none)
+  std::vector<float> height;     // mean z of the visible scatterers, mesh coordinates (NaN: none)
+  std::vector<float> count;      // sensor-view samples contributing (single + double)
+  void allocate(const SarGrid& g);
+};
+
+struct RenderStats {
+  std::string renderer;                  // GL_RENDERER / GL_VERSION
+  std::size_t triangles = 0;             // faces in the mesh
+  std::size_t degenerate = 0;            // zero-area faces, skipped
+  std::size_t groundFaces = 0;           // faces in the mirror plane (not mirrored)
+  long long viewCols = 0, viewRows = 0;  // sensor-view samples (azimuth x elevation)
+  int tiles = 0;
+  double energyOutsideGrid =
+      0;  // power (x cell area) in the grid's azimuth lines beyond its range ends
+  double energyUnsampled = 0;  // power (x cell area) of triangles too small to catch a sample
+  double uploadS = 0, renderS = 0, readbackS = 0, scatterS = 0, postS = 0, totalS = 0;
+  nlohmann::json toJson() const;
+};
+
+class SarRenderer {
+ public:
+  virtual ~SarRenderer() = default;
+  virtual std::string description() const = 0;  // the backend, e.g. the GL renderer string
+  // Radar-geometry layers of the mesh (noise free: intensity = single + double; see simulate()).
+  virtual SarImage render(const TriangleMesh& mesh, const SensorConfig& sensor,
+                          RenderStats* stats = nullptr) = 0;
+};
+
+struct GlRendererOptions {
+  // EGL device (EGL_EXT_device_enumeration order); -1: the first device giving a GL 4.5 core
+  // context, then Mesa's surfaceless platform, then the default display.
+  int device = -1;
+  int maxTileSize = 4096;  // sensor-view tile edge (further capped by GL_MAX_TEXTURE_SIZE)
+};
+// Throws lisar::Error when no EGL display or no OpenGL 4.5 core context can be had.
+std::unique_ptr<SarRenderer> makeGlSarRenderer(const GlRendererOptions& options = {});
+// One line per EGL device: "index: name".
+std::vector<std::string> listEglDevices();
+
+// render() then the impulse response and speckle the sensor asks for.
+SarImage simulate(const TriangleMesh& mesh, const SensorConfig& sensor, SarRenderer& renderer,
+                  RenderStats* stats = nullptr);
+
+}  // namespace lisar

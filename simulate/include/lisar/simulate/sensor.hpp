@@ -1,0 +1,86 @@
+#pragma once
+// The sensor file (JSON) and the plane-wave SAR geometry derived from it (DESIGN.md, "SAR
+// geometry"): azimuth f = (sin psi, cos psi, 0), horizontal look l, u = -sin(theta) l + cos(theta)
+// z from the ground to the sensor; azimuth a = f.P, slant range r = -u.P (R0 = 0).
+#include <array>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace lisar {
+
+// sigma0(theta_l) = k cos^b(theta_l) + s cos^(1/r)(theta_l); `dominant` is the share of the power
+// carried by a dominant (coherent) scatterer in speckle (0: Rayleigh, > 0: Rician).
+struct SarMaterial {
+  double k = 0.1;  // diffuse weight (linear; 0.1 = -10 dB)
+  double b = 1.0;  // diffuse exponent
+  double s = 0.0;  // specular weight
+  double r = 0.1;  // specular roughness: exponent 1/r (small r: a narrow lobe)
+  double dominant = 0.0;
+  double sigma0(double cosLocalIncidence) const;
+  double specular(double cosHalfAngle) const;  // s cos^(1/r)
+};
+
+enum class LookSide { Right, Left };
+enum class RangeAxis { Slant, Ground };
+
+// Every key of the sensor file, with its default. Ranges are checked by parseSensor.
+struct SensorConfig {
+  double incidenceDeg = 35.0;          // incidence_deg, required, 0 < theta < 90
+  double headingDeg = 0.0;             // heading_deg, flight direction clockwise from north
+  LookSide look = LookSide::Right;     // look: "right" | "left"
+  std::string band = "X";              // band: X C S L P (sets wavelength_m) ...
+  double wavelengthM = 0.031;          // ... or wavelength_m directly (not both)
+  double azimuthSpacingM = 1.0;        // azimuth_spacing_m > 0
+  double rangeSpacingM = 1.0;          // range_spacing_m > 0 (slant or ground metres, see `range`)
+  RangeAxis range = RangeAxis::Slant;  // range: "slant" | "ground" (column axis = -u.P / sin theta)
+  int looks = 1;                       // looks: 1..10000 averaged speckle looks
+  std::uint64_t seed = 0;              // seed of the counter-based speckle RNG
+  int oversampling = 2;      // oversampling k: sensor-view samples per pixel and axis, 1..64
+  bool doubleBounce = true;  // double_bounce with the ground plane (image method)
+  bool speckle = true;       // speckle
+  bool psf = false;          // psf: sinc impulse response around strong pixels
+  std::vector<SarMaterial> materials{SarMaterial{}};  // materials (face property `material`)
+  // Extra keys (documented in docs/notes/issue-7.md):
+  std::optional<double> groundHeightM;  // ground_height_m: mirror plane (default: lowest vertex)
+  double groundToleranceM = 0.05;       // ground_tolerance_m: faces this close to it are ground
+  int groundMaterial = 0;               // ground_material: material of the mirror ground
+  // Explicit grid (all four or none): rows, cols, azimuth0_m, range0_m (pixel (0,0) centre).
+  std::optional<int> rows, cols;
+  std::optional<double> azimuth0M, range0M;
+  // Impulse response: pixels above psf_threshold (linear intensity) spread with sinc^2 of the
+  // given resolutions (default 1.5 x spacing) over +-psf_half_width pixels, optional Hamming
+  // window.
+  double psfThreshold = 1.0;
+  std::optional<double> azimuthResolutionM, rangeResolutionM;
+  int psfHalfWidth = 8;
+  std::string psfWindow = "none";  // "none" | "hamming"
+
+  nlohmann::json toJson() const;
+};
+
+// Parses and validates; `context` (the file name) starts every error message.
+SensorConfig parseSensor(const nlohmann::json& json, const std::string& context);
+SensorConfig readSensorFile(const std::string& path);
+
+using Vec3 = std::array<double, 3>;
+
+// The plane-wave geometry of a sensor configuration.
+struct SarGeometry {
+  double theta = 0;       // incidence, radians
+  Vec3 f{};               // azimuth (flight) direction
+  Vec3 l{};               // horizontal look direction
+  Vec3 u{};               // unit vector from the ground to the sensor
+  Vec3 e{};               // elevation cos(theta) l + sin(theta) z, perpendicular to f and u
+  double rangeScale = 1;  // column coordinate = rangeScale * (-u.P): 1 slant, 1/sin(theta) ground
+
+  explicit SarGeometry(const SensorConfig& sensor);
+  double azimuth(const Vec3& p) const { return f[0] * p[0] + f[1] * p[1] + f[2] * p[2]; }
+  double slantRange(const Vec3& p) const { return -(u[0] * p[0] + u[1] * p[1] + u[2] * p[2]); }
+  double rangeCoord(const Vec3& p) const { return rangeScale * slantRange(p); }
+  double elevation(const Vec3& p) const { return e[0] * p[0] + e[1] * p[1] + e[2] * p[2]; }
+};
+
+}  // namespace lisar

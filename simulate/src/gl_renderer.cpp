@@ -1,0 +1,743 @@
+// The OpenGL/EGL SAR renderer (DESIGN.md, "Radiometry", suggested renderer): the scene is
+// rasterised from the sensor by an orthographic camera whose image plane is spanned by azimuth f
+// and elevation e, at k x the SAR sampling in azimuth. Each sensor-view sample stores the id of
+// the nearest triangle and its depth d = -u.p; everything else is a per-triangle constant for
+// flat triangles, so the samples are scattered into the SAR grid on the CPU (in double), where
+// sample (x, y, d) lands at azimuth x and range d. Passes per view tile:
+//   1. visible: nearest surface (two-sided): single bounce, local incidence, height, layover;
+//   2. peel: the nearest front-facing surface behind the visible one: marks shadowed cells;
+//   3. double bounce: non-ground faces plus their mirror images in the ground plane; a sample
+//      whose nearest hit is mirrored went sensor -> ground -> wall and returns at
+//      (r(P) + r(P')) / 2 = range of the point's foot in the ground plane.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "gl_context.hpp"
+#include "lisar/core/error.hpp"
+#include "lisar/simulate/renderer.hpp"
+
+namespace lisar {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+const char* kVertexShader = R"(#version 450 core
+layout(location = 0) in vec3 position;  // relative to the scene origin
+uniform mat4 clipFromScene;
+uniform vec3 away;       // -u: depth grows away from the sensor
+uniform float mirrorZ2;  // twice the ground height (relative)
+uniform int mirrored;
+out float depthM;
+void main() {
+  vec3 p = position;
+  if (mirrored == 1) p.z = mirrorZ2 - p.z;
+  depthM = dot(away, p);
+  gl_Position = clipFromScene * vec4(p, 1.0);
+}
+)";
+
+const char* kFragmentShader = R"(#version 450 core
+in float depthM;
+uniform uint idBase;
+uniform int peel;
+uniform float peelEpsilon;
+uniform int countPass;
+uniform uint countOffset;
+layout(binding = 0) uniform sampler2D visibleDepth;
+layout(std430, binding = 1) buffer SampleCounts { uint sampleCounts[]; };
+layout(location = 0) out uint faceId;
+layout(location = 1) out float depthOut;
+void main() {
+  if (countPass == 1) {  // samples per triangle, occlusion ignored
+    atomicAdd(sampleCounts[countOffset + uint(gl_PrimitiveID)], 1u);
+    discard;
+  }
+  if (peel == 1) {
+    float visible = texelFetch(visibleDepth, ivec2(gl_FragCoord.xy), 0).r;
+    if (depthM <= visible + peelEpsilon) discard;
+  }
+  faceId = idBase + uint(gl_PrimitiveID) + 1u;
+  depthOut = depthM;
+}
+)";
+
+constexpr std::uint32_t kMirroredBit = 0x80000000u;
+constexpr std::size_t kOutside = ~std::size_t(0);
+
+// Everything the scatter needs, computed once per render in double.
+struct PreparedScene {
+  Vec3 origin{};                // subtracted from every vertex before float conversion
+  std::vector<float> vertices;  // relative, xyz
+  std::vector<std::uint32_t> visibleIdx, frontIdx, doubleIdx;     // index buffers (3 per face)
+  std::vector<std::uint32_t> visibleFace, frontFace, doubleFace;  // primitive -> face
+  // Per face (pixel units: power per sample / cell area).
+  std::vector<float> power, dominant, incidenceDeg, coverage, rangeWidth, doublePower;
+  std::vector<std::uint8_t> layover;
+  // Per entry of visibleFace / doubleFace: the area seen by the sensor (for the expected
+  // sample count of a triangle cropped by an explicit grid).
+  std::vector<float> projectedArea, projectedMirrorArea;
+  double groundZRel = 0;
+  std::size_t degenerate = 0, ground = 0;
+};
+
+struct View {
+  double dx = 1, dy = 1;    // sample spacing in azimuth and elevation
+  double xLo = 0, yLo = 0;  // relative view-plane coordinates of the first sample's corner
+  double dLo = 0, dHi = 1;  // depth range
+  long long cols = 0, rows = 0;
+  double rangeEdgeRel = 0;  // range coordinate of the grid's first cell edge, minus s * dO
+};
+
+class GlSarRenderer final : public SarRenderer {
+ public:
+  explicit GlSarRenderer(const GlRendererOptions& options)
+      : options_(options), context_(options.device) {
+    buildProgram();
+  }
+  ~GlSarRenderer() override {
+    const auto& gl = context_.gl();
+    context_.makeCurrent();
+    releaseTargets();
+    if (program_) gl.DeleteProgram(program_);
+  }
+
+  std::string description() const override { return context_.renderer(); }
+  SarImage render(const TriangleMesh& mesh, const SensorConfig& sensor,
+                  RenderStats* stats) override;
+
+ private:
+  void buildProgram();
+  void ensureTargets(int width, int height);
+  void releaseTargets();
+  void checkGl(const char* where) const;
+
+  GlRendererOptions options_;
+  gl::Context context_;
+  GLuint program_ = 0;
+  int targetW_ = 0, targetH_ = 0;
+  GLuint fbo_[2] = {0, 0}, idTex_[2] = {0, 0}, depthColorTex_[2] = {0, 0}, depthTex_[2] = {0, 0};
+};
+
+void GlSarRenderer::checkGl(const char* where) const {
+  const GLenum error = context_.gl().GetError();
+  if (error != GL_NO_ERROR)
+    throw Error(concat("OpenGL: error 0x", std::hex, error, std::dec, " in ", where));
+}
+
+void GlSarRenderer::buildProgram() {
+  const auto& gl = context_.gl();
+  auto compile = [&](GLenum type, const char* source) {
+    GLuint shader = gl.CreateShader(type);
+    gl.ShaderSource(shader, 1, &source, nullptr);
+    gl.CompileShader(shader);
+    GLint ok = 0;
+    gl.GetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+      char log[2048] = {0};
+      gl.GetShaderInfoLog(shader, sizeof(log), nullptr, log);
+      throw Error(concat("OpenGL: shader compilation failed: ", log));
+    }
+    return shader;
+  };
+  const GLuint vs = compile(GL_VERTEX_SHADER, kVertexShader);
+  const GLuint fs = compile(GL_FRAGMENT_SHADER, kFragmentShader);
+  program_ = gl.CreateProgram();
+  gl.AttachShader(program_, vs);
+  gl.AttachShader(program_, fs);
+  gl.LinkProgram(program_);
+  gl.DeleteShader(vs);
+  gl.DeleteShader(fs);
+  GLint ok = 0;
+  gl.GetProgramiv(program_, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[2048] = {0};
+    gl.GetProgramInfoLog(program_, sizeof(log), nullptr, log);
+    throw Error(concat("OpenGL: shader link failed: ", log));
+  }
+  checkGl("shader setup");
+}
+
+void GlSarRenderer::releaseTargets() {
+  const auto& gl = context_.gl();
+  if (!targetW_) return;
+  gl.DeleteFramebuffers(2, fbo_);
+  gl.DeleteTextures(2, idTex_);
+  gl.DeleteTextures(2, depthColorTex_);
+  gl.DeleteTextures(2, depthTex_);
+  targetW_ = targetH_ = 0;
+}
+
+void GlSarRenderer::ensureTargets(int width, int height) {
+  if (width == targetW_ && height == targetH_) return;
+  releaseTargets();
+  const auto& gl = context_.gl();
+  gl.GenFramebuffers(2, fbo_);
+  gl.GenTextures(2, idTex_);
+  gl.GenTextures(2, depthColorTex_);
+  gl.GenTextures(2, depthTex_);
+  for (int i = 0; i < 2; ++i) {
+    auto texture = [&](GLuint tex, GLenum format) {
+      gl.BindTexture(GL_TEXTURE_2D, tex);
+      gl.TexStorage2D(GL_TEXTURE_2D, 1, format, width, height);
+      gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    };
+    texture(idTex_[i], GL_R32UI);
+    texture(depthColorTex_[i], GL_R32F);
+    texture(depthTex_[i], GL_DEPTH_COMPONENT32F);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[i]);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, idTex_[i], 0);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, depthColorTex_[i],
+                            0);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, depthTex_[i], 0);
+    const GLenum buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+    gl.DrawBuffers(2, buffers);
+    if (gl.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw Error(
+          concat("OpenGL: framebuffer of ", width, " x ", height, " samples is incomplete"));
+  }
+  gl.BindTexture(GL_TEXTURE_2D, 0);
+  checkGl("render targets");
+  targetW_ = width;
+  targetH_ = height;
+}
+
+PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, const SarGeometry& g,
+                      const View& view, double cellArea, double rangeSpacing) {
+  PreparedScene scene;
+  const std::size_t nv = mesh.vertices.size(), nf = mesh.faces.size();
+  if (!mesh.material.empty() && mesh.material.size() != nf)
+    throw Error(concat("mesh: ", mesh.material.size(), " material values for ", nf, " faces"));
+  if (!mesh.dominant.empty() && mesh.dominant.size() != nf)
+    throw Error(concat("mesh: ", mesh.dominant.size(), " dominant values for ", nf, " faces"));
+  double sum[3] = {0, 0, 0}, minZ = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < nv; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      if (!std::isfinite(mesh.vertices[i][k]))
+        throw Error(concat("mesh: vertex ", i, ": coordinate is not finite"));
+      sum[k] += mesh.vertices[i][k];
+    }
+    minZ = std::min(minZ, mesh.vertices[i][2]);
+  }
+  if (nv) scene.origin = {sum[0] / nv, sum[1] / nv, sum[2] / nv};
+  // Subtract in double first: float32 at UTM northings would lose half a metre.
+  scene.vertices.resize(3 * nv);
+  for (std::size_t i = 0; i < nv; ++i)
+    for (int k = 0; k < 3; ++k) {
+      scene.vertices[3 * i + k] = static_cast<float>(mesh.vertices[i][k] - scene.origin[k]);
+    }
+  const double groundZ = sensor.groundHeightM ? *sensor.groundHeightM : (nv ? minZ : 0.0);
+  scene.groundZRel = groundZ - scene.origin[2];
+  const double groundReflectivity =
+      std::min(1.0, sensor.materials[static_cast<std::size_t>(sensor.groundMaterial)].s);
+  const double sampleArea = view.dx * view.dy / cellArea;
+  const double s = g.rangeScale;
+
+  scene.power.assign(nf, 0.f);
+  scene.dominant.assign(nf, 0.f);
+  scene.incidenceDeg.assign(nf, 0.f);
+  scene.coverage.assign(nf, 0.f);
+  scene.rangeWidth.assign(nf, 0.f);
+  scene.doublePower.assign(nf, 0.f);
+  scene.layover.assign(nf, 0);
+  for (std::size_t fi = 0; fi < nf; ++fi) {
+    const auto& face = mesh.faces[fi];
+    for (std::uint32_t v : face)
+      if (v >= nv)
+        throw Error(
+            concat("mesh: face ", fi, ": vertex index ", v, " out of range (", nv, " vertices)"));
+    const int materialIndex = mesh.material.empty() ? 0 : mesh.material[fi];
+    if (materialIndex < 0 || static_cast<std::size_t>(materialIndex) >= sensor.materials.size())
+      throw Error(concat("mesh: face ", fi, ": material ", materialIndex,
+                         " is not in the sensor's materials (", sensor.materials.size(),
+                         " given)"));
+    const SarMaterial& material = sensor.materials[static_cast<std::size_t>(materialIndex)];
+    // The normal from the double coordinates: collinear input stays exactly degenerate.
+    const Vec3 &a = mesh.vertices[face[0]], &b = mesh.vertices[face[1]],
+               &c = mesh.vertices[face[2]];
+    const Vec3 ab{b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ac{c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    Vec3 n{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2],
+           ab[0] * ac[1] - ab[1] * ac[0]};
+    const double len = std::sqrt(dot(n, n));
+    const double scale = std::max({dot(ab, ab), dot(ac, ac), 1e-300});
+    if (!(len > 1e-12 * scale)) {  // zero area (repeated or collinear vertices)
+      ++scene.degenerate;
+      continue;
+    }
+    for (double& x : n) x /= len;
+    const double nu = dot(n, g.u);
+    const bool facing = nu > 0;  // the stored winding's normal points to the sensor
+    const Vec3 no = facing ? n : Vec3{-n[0], -n[1], -n[2]};  // two-sided: oriented to the sensor
+    const double cosl = std::max(std::abs(nu), 1e-9);
+    double dominant = material.dominant;
+    if (!mesh.dominant.empty()) {
+      dominant = mesh.dominant[fi];
+      if (!(dominant >= 0 && dominant <= 1))
+        throw Error(concat("mesh: face ", fi, ": dominant ", dominant, " is not in [0, 1]"));
+    }
+    // Total power sigma0 A (pixel units); divided among the triangle's samples once they are
+    // counted, so a fully visible triangle keeps its energy exactly at any sampling.
+    const double area = 0.5 * len;
+    scene.projectedArea.push_back(float(area * cosl));
+    scene.power[fi] = static_cast<float>(material.sigma0(cosl) * area / cellArea);
+    scene.dominant[fi] = static_cast<float>(dominant);
+    scene.incidenceDeg[fi] = static_cast<float>(std::acos(std::min(1.0, cosl)) * 180.0 / M_PI);
+    // Range covered per sample: |d(range)/d(elevation)| = s |n.e| / (n.u).
+    const double ne = dot(no, g.e);
+    scene.coverage[fi] = static_cast<float>(sampleArea * s * std::abs(ne) / cosl);
+    scene.rangeWidth[fi] = static_cast<float>(view.dy * s * std::abs(ne) / cosl / rangeSpacing);
+    scene.layover[fi] = ne < 0;
+    const std::uint32_t tri[3] = {face[0], face[1], face[2]};
+    scene.visibleIdx.insert(scene.visibleIdx.end(), tri, tri + 3);
+    scene.visibleFace.push_back(static_cast<std::uint32_t>(fi));
+    if (facing) {
+      scene.frontIdx.insert(scene.frontIdx.end(), tri, tri + 3);
+      scene.frontFace.push_back(static_cast<std::uint32_t>(fi));
+    }
+    bool isGround = true;
+    for (std::uint32_t v : face)
+      isGround = isGround && std::abs(mesh.vertices[v][2] - groundZ) <= sensor.groundToleranceM;
+    if (isGround) {
+      ++scene.ground;
+    } else if (sensor.doubleBounce) {
+      // Ground then facet: the half vector of the pair of directions is -l, so the facet's
+      // specular term is taken at N.H = -n.l; the sample area is that of the mirrored facet.
+      const double nh = -dot(no, g.l);
+      const Vec3 mirroredNormal{n[0], n[1], -n[2]};
+      const double cosMirror = std::max(std::abs(dot(mirroredNormal, g.u)), 1e-9);
+      scene.projectedMirrorArea.push_back(float(area * cosMirror));
+      if (nh > 0)
+        scene.doublePower[fi] =
+            static_cast<float>(groundReflectivity * material.specular(nh) * area / cellArea);
+      scene.doubleIdx.insert(scene.doubleIdx.end(), tri, tri + 3);
+      scene.doubleFace.push_back(static_cast<std::uint32_t>(fi));
+    }
+  }
+  return scene;
+}
+
+// Per-cell accumulators of the scatter.
+struct Accumulators {
+  std::vector<double> single, doubles, dominant;
+  std::vector<float> visibleCoverage, occluded, layover, incidence, height;
+  std::vector<std::uint32_t> countSingle, countDouble;
+  explicit Accumulators(std::size_t n)
+      : single(n),
+        doubles(n),
+        dominant(n),
+        visibleCoverage(n),
+        occluded(n),
+        layover(n),
+        incidence(n),
+        height(n),
+        countSingle(n),
+        countDouble(n) {}
+};
+
+SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sensor,
+                               RenderStats* statsOut) {
+  const auto start = Clock::now();
+  RenderStats stats;
+  stats.renderer = context_.renderer();
+  stats.triangles = mesh.faces.size();
+  const SarGeometry g(sensor);
+  const int k = sensor.oversampling;
+  const double da = sensor.azimuthSpacingM, dr = sensor.rangeSpacingM, s = g.rangeScale;
+
+  // Sampling: k per azimuth cell exactly; in elevation enough that ground (range per elevation
+  // tan theta) and walls (cot theta) both get k samples per range cell, but at most 16 k on the
+  // ground so that steep incidence stays affordable.
+  View view;
+  view.dx = da / k;
+  const double slantSpacing = dr / s, tanT = std::tan(g.theta), cotT = 1.0 / tanT;
+  view.dy = slantSpacing / (k * std::max(tanT, cotT));
+  view.dy = std::max(view.dy, slantSpacing * cotT / (16.0 * k));
+
+  PreparedScene scene = prepare(mesh, sensor, g, view, da * dr, dr);
+  stats.degenerate = scene.degenerate;
+  stats.groundFaces = scene.ground;
+  const Vec3& o = scene.origin;
+  const double aO = g.azimuth(o), dO = g.slantRange(o);
+
+  // Bounds of the view (relative) and of the grid (absolute), mirrored vertices included.
+  double xMin = INFINITY, xMax = -INFINITY, yMin = INFINITY, yMax = -INFINITY, dMin = INFINITY,
+         dMax = -INFINITY, rMin = INFINITY, rMax = -INFINITY;
+  const std::size_t nv = mesh.vertices.size();
+  const bool mirror = sensor.doubleBounce && !scene.doubleFace.empty();
+  for (std::size_t i = 0; i < nv; ++i) {
+    for (int m = 0; m < (mirror ? 2 : 1); ++m) {
+      Vec3 p{scene.vertices[3 * i], scene.vertices[3 * i + 1], scene.vertices[3 * i + 2]};
+      if (m == 1) p[2] = 2 * scene.groundZRel - p[2];
+      const double x = g.azimuth(p), y = g.elevation(p), d = g.slantRange(p);
+      xMin = std::min(xMin, x), xMax = std::max(xMax, x);
+      yMin = std::min(yMin, y), yMax = std::max(yMax, y);
+      dMin = std::min(dMin, d), dMax = std::max(dMax, d);
+      // Single bounce at d; double bounce at the foot's range.
+      const double foot = d + std::cos(g.theta) * (p[2] - scene.groundZRel);
+      const double r1 = s * d, r2 = m == 1 ? s * foot : r1;
+      rMin = std::min({rMin, r1, r2}), rMax = std::max({rMax, r1, r2});
+    }
+  }
+  SarGrid grid;
+  grid.azimuthSpacingM = da;
+  grid.rangeSpacingM = dr;
+  if (sensor.rows) {
+    grid.rows = *sensor.rows;
+    grid.cols = *sensor.cols;
+    grid.azimuth0M = *sensor.azimuth0M;
+    grid.range0M = *sensor.range0M;
+  } else if (nv == 0) {
+    grid.rows = grid.cols = 1;
+    grid.azimuth0M = grid.range0M = 0;
+  } else {
+    grid.rows = static_cast<int>(std::min(1e9, std::floor((xMax - xMin) / da) + 1));
+    grid.cols = static_cast<int>(std::min(1e9, std::floor((rMax - rMin) / dr) + 1));
+    grid.azimuth0M = aO + xMin + 0.5 * da;
+    grid.range0M = s * dO + rMin + 0.5 * dr;
+  }
+  const double cellLimit = 1 << 28;
+  if (double(grid.rows) * grid.cols > cellLimit)
+    throw Error(concat("simulate: a grid of ", grid.rows, " x ", grid.cols,
+                       " cells is larger than the limit of ", cellLimit,
+                       " cells; use coarser spacing or an explicit smaller grid"));
+  view.xLo = grid.azimuth0M - 0.5 * da - aO;
+  view.cols = static_cast<long long>(grid.rows) * k;
+  view.rangeEdgeRel = grid.range0M - 0.5 * dr - s * dO;
+  if (nv == 0) yMin = yMax = dMin = dMax = 0;
+  // Sample centres half a spacing inside the bounds: none sits on the scene's outer edges.
+  view.yLo = yMin;
+  view.rows = std::max(1LL, static_cast<long long>(std::ceil((yMax - yMin) / view.dy)));
+  const double depthMargin = 1.0 + 0.01 * (dMax - dMin);
+  view.dLo = dMin - depthMargin;
+  view.dHi = dMax + depthMargin;
+  if (double(view.rows) * double(view.cols) > 1e11)
+    throw Error(concat("simulate: the sensor view needs ", view.cols, " x ", view.rows,
+                       " samples; lower the oversampling or coarsen the spacing"));
+  stats.viewCols = view.cols;
+  stats.viewRows = view.rows;
+
+  SarImage image;
+  image.allocate(grid);
+  Accumulators acc(grid.cells());
+
+  const auto& gl = context_.gl();
+  context_.makeCurrent();
+  const int tile = std::max(1, std::min(options_.maxTileSize, context_.maxTextureSize()));
+  const int targetW = static_cast<int>(std::min<long long>(tile, std::max(1LL, view.cols)));
+  const int targetH = static_cast<int>(std::min<long long>(tile, std::max(1LL, view.rows)));
+
+  // Upload.
+  auto t0 = Clock::now();
+  ensureTargets(targetW, targetH);
+  GLuint vao = 0, buffers[5] = {0, 0, 0, 0, 0};
+  gl.GenVertexArrays(1, &vao);
+  gl.BindVertexArray(vao);
+  gl.GenBuffers(5, buffers);
+  gl.BindBuffer(GL_ARRAY_BUFFER, buffers[0]);
+  gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(scene.vertices.size() * sizeof(float)),
+                scene.vertices.data(), GL_STATIC_DRAW);
+  gl.EnableVertexAttribArray(0);
+  gl.VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+  const std::vector<std::uint32_t>* indexLists[3] = {&scene.visibleIdx, &scene.frontIdx,
+                                                     &scene.doubleIdx};
+  for (int i = 0; i < 3; ++i) {
+    gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[1 + i]);
+    gl.BufferData(GL_ELEMENT_ARRAY_BUFFER,
+                  static_cast<GLsizeiptr>(indexLists[i]->size() * sizeof(std::uint32_t)),
+                  indexLists[i]->data(), GL_STATIC_DRAW);
+  }
+  gl.Finish();
+  checkGl("upload");
+  stats.uploadS = seconds(t0, Clock::now());
+
+  gl.UseProgram(program_);
+  const GLint uClip = gl.GetUniformLocation(program_, "clipFromScene");
+  const GLint uAway = gl.GetUniformLocation(program_, "away");
+  const GLint uMirrorZ2 = gl.GetUniformLocation(program_, "mirrorZ2");
+  const GLint uMirrored = gl.GetUniformLocation(program_, "mirrored");
+  const GLint uIdBase = gl.GetUniformLocation(program_, "idBase");
+  const GLint uPeel = gl.GetUniformLocation(program_, "peel");
+  const GLint uPeelEps = gl.GetUniformLocation(program_, "peelEpsilon");
+  const GLint uCountPass = gl.GetUniformLocation(program_, "countPass");
+  const GLint uCountOffset = gl.GetUniformLocation(program_, "countOffset");
+  gl.Uniform3f(uAway, float(-g.u[0]), float(-g.u[1]), float(-g.u[2]));
+  gl.Uniform1f(uMirrorZ2, float(2 * scene.groundZRel));
+  gl.Uniform1f(uPeelEps, float(1e-3 + 1e-5 * (view.dHi - view.dLo)));
+  gl.Enable(GL_DEPTH_TEST);
+  gl.DepthFunc(GL_LESS);
+  gl.DepthMask(GL_TRUE);
+  gl.Disable(GL_CULL_FACE);
+
+  // Tiles of the sensor view: the orthographic projection x = f.p, y = e.p, depth = -u.p of
+  // each tile's sub-rectangle.
+  auto forEachTile = [&](auto&& body) {
+    for (long long ty = 0; ty < view.rows; ty += targetH)
+      for (long long tx = 0; tx < view.cols; tx += targetW) {
+        const int tw = static_cast<int>(std::min<long long>(targetW, view.cols - tx));
+        const int th = static_cast<int>(std::min<long long>(targetH, view.rows - ty));
+        const double x0 = view.xLo + tx * view.dx, x1 = x0 + tw * view.dx;
+        const double y0 = view.yLo + ty * view.dy, y1 = y0 + th * view.dy;
+        const double ax = 2 / (x1 - x0), ay = 2 / (y1 - y0), az = 2 / (view.dHi - view.dLo);
+        const float clip[16] = {
+            float(ax * g.f[0]),  float(ay * g.e[0]),  float(-az * g.u[0]),       0.f,
+            float(ax * g.f[1]),  float(ay * g.e[1]),  float(-az * g.u[1]),       0.f,
+            float(ax * g.f[2]),  float(ay * g.e[2]),  float(-az * g.u[2]),       0.f,
+            float(-ax * x0 - 1), float(-ay * y0 - 1), float(-az * view.dLo - 1), 1.f};
+        gl.UniformMatrix4fv(uClip, 1, GL_FALSE, clip);
+        gl.Viewport(0, 0, tw, th);
+        body(tx, ty, tw, th, y0);
+      }
+  };
+
+  // Count sweep: samples per triangle (visible list, then mirrored double-bounce list).
+  const std::size_t nVisible = scene.visibleFace.size(),
+                    nDouble = mirror ? scene.doubleFace.size() : 0;
+  {
+    const auto c0 = Clock::now();
+    std::vector<std::uint32_t> counts(nVisible + nDouble + 1, 0);
+    gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, buffers[4]);
+    gl.BufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(counts.size() * sizeof(std::uint32_t)),
+                  counts.data(), GL_DYNAMIC_COPY);
+    gl.BindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, buffers[4]);
+    gl.Disable(GL_DEPTH_TEST);
+    gl.Uniform1i(uCountPass, 1);
+    gl.Uniform1i(uPeel, 0);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[0]);
+    forEachTile([&](long long, long long, int, int, double) {
+      gl.Uniform1i(uMirrored, 0);
+      gl.Uniform1ui(uCountOffset, 0);
+      gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[1]);
+      if (nVisible)
+        gl.DrawElements(GL_TRIANGLES, GLsizei(scene.visibleIdx.size()), GL_UNSIGNED_INT, nullptr);
+      if (nDouble) {
+        gl.Uniform1i(uMirrored, 1);
+        gl.Uniform1ui(uCountOffset, GLuint(nVisible));
+        gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[3]);
+        gl.DrawElements(GL_TRIANGLES, GLsizei(scene.doubleIdx.size()), GL_UNSIGNED_INT, nullptr);
+      }
+    });
+    gl.MemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+    gl.GetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0,
+                        GLsizeiptr(counts.size() * sizeof(std::uint32_t)), counts.data());
+    checkGl("sample-count pass");
+    gl.Uniform1i(uCountPass, 0);
+    gl.Enable(GL_DEPTH_TEST);
+    // The rasterised count divides a triangle's power among its samples, except where an
+    // explicit grid crops the triangle in azimuth: the view then lacks some of its samples, and
+    // the expected count (seen area / sample area) is used.
+    const double sampleArea = view.dx * view.dy, viewXHi = view.xLo + double(view.cols) * view.dx;
+    auto cropped = [&](std::uint32_t face) {
+      double lo = INFINITY, hi = -INFINITY;
+      for (std::uint32_t v : mesh.faces[face]) {
+        const Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1], scene.vertices[3 * v + 2]};
+        lo = std::min(lo, g.azimuth(p)), hi = std::max(hi, g.azimuth(p));
+      }
+      return lo < view.xLo || hi > viewXHi;
+    };
+    for (std::size_t i = 0; i < nVisible; ++i) {
+      const std::uint32_t face = scene.visibleFace[i];
+      const double n = cropped(face) ? scene.projectedArea[i] / sampleArea : counts[i];
+      if (n == 0) stats.energyUnsampled += scene.power[face] * da * dr;
+      scene.power[face] = n > 0 ? float(scene.power[face] / n) : 0.f;
+    }
+    for (std::size_t i = 0; i < nDouble; ++i) {
+      const std::uint32_t face = scene.doubleFace[i];
+      const double n =
+          cropped(face) ? scene.projectedMirrorArea[i] / sampleArea : counts[nVisible + i];
+      if (n == 0) stats.energyUnsampled += scene.doublePower[face] * da * dr;
+      scene.doublePower[face] = n > 0 ? float(scene.doublePower[face] / n) : 0.f;
+    }
+    stats.renderS += seconds(c0, Clock::now());
+  }
+
+  std::vector<std::uint32_t> ids(std::size_t(targetW) * targetH);
+  std::vector<float> depths(ids.size());
+  const double cosT = std::cos(g.theta), sinT = std::sin(g.theta);
+  const std::size_t cols = static_cast<std::size_t>(grid.cols);
+  const long long rows = grid.rows;
+
+  forEachTile([&](long long tx, long long, int tw, int th, double y0) {
+    ++stats.tiles;
+    auto pass = [&](int fbo, int peel, bool doubleBounce) {
+      auto r0 = Clock::now();
+      gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[fbo]);
+      const GLuint zeroId[4] = {0, 0, 0, 0};
+      const GLfloat far[4] = {3e38f, 0, 0, 0}, one = 1.0f;
+      gl.ClearBufferuiv(GL_COLOR, 0, zeroId);
+      gl.ClearBufferfv(GL_COLOR, 1, far);
+      gl.ClearBufferfv(GL_DEPTH, 0, &one);
+      gl.Uniform1i(uPeel, peel);
+      if (peel) {
+        gl.ActiveTexture(GL_TEXTURE0);
+        gl.BindTexture(GL_TEXTURE_2D, depthColorTex_[0]);
+      }
+      auto draw = [&](GLuint indexBuffer, std::size_t count, int mirrored, GLuint base) {
+        if (!count) return;
+        gl.Uniform1i(uMirrored, mirrored);
+        gl.Uniform1ui(uIdBase, base);
+        gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, indexBuffer);
+        gl.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr);
+      };
+      if (doubleBounce) {
+        draw(buffers[3], scene.doubleIdx.size(), 0, 0);
+        draw(buffers[3], scene.doubleIdx.size(), 1, kMirroredBit);
+      } else if (peel) {
+        draw(buffers[2], scene.frontIdx.size(), 0, 0);
+      } else {
+        draw(buffers[1], scene.visibleIdx.size(), 0, 0);
+      }
+      gl.Finish();
+      auto r1 = Clock::now();
+      gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+      gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+      gl.ReadPixels(0, 0, tw, th, GL_RED_INTEGER, GL_UNSIGNED_INT, ids.data());
+      gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
+      gl.ReadPixels(0, 0, tw, th, GL_RED, GL_FLOAT, depths.data());
+      if (peel) gl.BindTexture(GL_TEXTURE_2D, 0);
+      checkGl(doubleBounce ? "double-bounce pass" : peel ? "shadow pass" : "visibility pass");
+      auto r2 = Clock::now();
+      stats.renderS += seconds(r0, r1);
+      stats.readbackS += seconds(r1, r2);
+    };
+
+    // A sample covers `width` pixels of range around its centre (the facet's range per
+    // elevation times the sample spacing): its power is split over the cells it overlaps, so
+    // per-cell values do not jitter with the sample rows. Returns the centre's cell (or
+    // kOutside); samples within float rounding of the grid's outer edges belong to the edge
+    // cells. Power falling outside the grid's range extent is counted.
+    const double edgeTolerance =
+        1e-5 + 4e-7 * s * std::max(std::abs(view.dLo), std::abs(view.dHi)) / dr;
+    auto spread = [&](double rangeRel, double width, auto&& add, double power) -> std::size_t {
+      const double x = (rangeRel - view.rangeEdgeRel) / dr;
+      double centre = std::floor(x);
+      if (centre == -1 && x > -edgeTolerance) centre = 0;
+      if (centre == double(cols) && x < cols + edgeTolerance) centre = double(cols) - 1;
+      const bool inside = centre >= 0 && centre < double(cols);
+      if (!(width > 1e-6) || width > 64) {
+        if (!inside) {
+          stats.energyOutsideGrid += power * da * dr;
+          return kOutside;
+        }
+        add(std::size_t(centre), 1.0);
+        return std::size_t(centre);
+      }
+      const double lo = x - 0.5 * width, hi = x + 0.5 * width;
+      double outside = 1.0;
+      for (double c = std::max(0.0, std::floor(lo)); c <= std::min(double(cols) - 1, hi); ++c) {
+        const double overlap = std::min(hi, c + 1) - std::max(lo, c);
+        if (overlap <= 0) continue;
+        add(std::size_t(c), overlap / width);
+        outside -= overlap / width;
+      }
+      if (outside > 1e-9) stats.energyOutsideGrid += outside * power * da * dr;
+      return inside ? std::size_t(centre) : kOutside;
+    };
+
+    // Scatter of one pass's samples. Rows of the read-back run bottom-up = increasing y.
+    auto scatter = [&](int kind) {
+      auto c0 = Clock::now();
+      for (int j = 0; j < th; ++j) {
+        const double y = y0 + (j + 0.5) * view.dy;
+        for (int i = 0; i < tw; ++i) {
+          const std::uint32_t id = ids[std::size_t(j) * tw + i];
+          if (!id) continue;
+          const long long row = (tx + i) / k;
+          if (row >= rows) continue;
+          const std::size_t rowBase = std::size_t(row) * cols;
+          const double d = depths[std::size_t(j) * tw + i];
+          if (kind == 0) {
+            const std::uint32_t face = scene.visibleFace[id - 1];
+            const double power = scene.power[face], dominantShare = scene.dominant[face];
+            const double coverage = scene.coverage[face];
+            const bool layover = scene.layover[face];
+            const std::size_t centre = spread(
+                s * d, scene.rangeWidth[face],
+                [&](std::size_t c, double w) {
+                  acc.single[rowBase + c] += power * w;
+                  acc.dominant[rowBase + c] += power * dominantShare * w;
+                  acc.visibleCoverage[rowBase + c] += float(coverage * w);
+                  if (layover) acc.layover[rowBase + c] += float(coverage * w);
+                },
+                power);
+            if (centre == kOutside) continue;
+            acc.incidence[rowBase + centre] += scene.incidenceDeg[face];
+            acc.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
+            ++acc.countSingle[rowBase + centre];
+          } else if (kind == 1) {
+            const std::uint32_t face = scene.frontFace[id - 1];
+            spread(
+                s * d, scene.rangeWidth[face],
+                [&](std::size_t c, double w) { acc.occluded[rowBase + c] += float(w); }, 0.0);
+          } else {
+            if (!(id & kMirroredBit)) continue;  // a real facet hit first: no ground bounce
+            const std::uint32_t face = scene.doubleFace[(id & ~kMirroredBit) - 1];
+            const double power = scene.doublePower[face];
+            if (power <= 0) continue;
+            // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
+            const double zMirrored = y * sinT - d * cosT;
+            const double foot = d + cosT * (zMirrored - scene.groundZRel);
+            const std::size_t c = spread(
+                s * foot, 0.0, [](std::size_t, double) {}, power);
+            if (c == kOutside) continue;
+            acc.doubles[rowBase + c] += power;
+            acc.dominant[rowBase + c] += power * scene.dominant[face];
+            ++acc.countDouble[rowBase + c];
+          }
+        }
+      }
+      stats.scatterS += seconds(c0, Clock::now());
+    };
+
+    if (scene.visibleFace.empty()) return;
+    pass(0, 0, false);
+    scatter(0);
+    if (!scene.frontFace.empty()) {
+      pass(1, 1, false);
+      scatter(1);
+    }
+    if (mirror) {
+      pass(1, 0, true);
+      scatter(2);
+    }
+  });
+  gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+  gl.DeleteBuffers(5, buffers);
+  gl.DeleteVertexArrays(1, &vao);
+
+  // Layers.
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t c = 0; c < grid.cells(); ++c) {
+    image.single[c] = static_cast<float>(acc.single[c]);
+    image.doubles[c] = static_cast<float>(acc.doubles[c]);
+    image.intensity[c] = static_cast<float>(acc.single[c] + acc.doubles[c]);
+    image.dominant[c] = static_cast<float>(acc.dominant[c]);
+    image.shadow[c] = acc.occluded[c] > 0 ? 1.f - std::min(1.f, acc.visibleCoverage[c]) : 0.f;
+    image.layover[c] = std::min(1.f, acc.layover[c]);
+    const std::uint32_t n = acc.countSingle[c];
+    image.incidence[c] = n ? acc.incidence[c] / float(n) : nan;
+    image.height[c] = n ? static_cast<float>(o[2] + acc.height[c] / double(n)) : nan;
+    image.count[c] = static_cast<float>(n + acc.countDouble[c]);
+  }
+  stats.totalS = seconds(start, Clock::now());
+  if (statsOut) *statsOut = stats;
+  return image;
+}
+
+}  // namespace
+
+std::unique_ptr<SarRenderer> makeGlSarRenderer(const GlRendererOptions& options) {
+  return std::make_unique<GlSarRenderer>(options);
+}
+
+std::vector<std::string> listEglDevices() { return gl::listDevices(); }
+
+}  // namespace lisar

@@ -1,0 +1,374 @@
+// The SAR renderer against closed form (DESIGN.md "SAR geometry" and "Radiometry"): flat-plane
+// brightness, energy conservation, box-building layover / shadow / dihedral positions, origin
+// independence, extreme incidences, degenerate and sensor-facing facets, 1 x 1 and tiled images.
+#include "lisar/simulate/renderer.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "lisar/core/error.hpp"
+#include "test_support.hpp"
+
+namespace lisar {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+SarRenderer& renderer() {
+  static std::unique_ptr<SarRenderer> instance = makeGlSarRenderer();
+  return *instance;
+}
+
+// An axis-aligned rectangle [x0, x1] x [y0, y1] at height z, normal up, as two triangles.
+void addRectangle(TriangleMesh& mesh, double x0, double y0, double x1, double y1, double z,
+                  int material = 0) {
+  const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+  mesh.vertices.insert(mesh.vertices.end(), {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}});
+  mesh.faces.push_back({base, base + 1, base + 2});
+  mesh.faces.push_back({base, base + 2, base + 3});
+  mesh.material.push_back(material);
+  mesh.material.push_back(material);
+}
+
+// A quad from four corners (counter-clockwise seen from the side its normal points to).
+void addQuad(TriangleMesh& mesh, const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d,
+             int material) {
+  const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+  mesh.vertices.insert(mesh.vertices.end(), {a, b, c, d});
+  mesh.faces.push_back({base, base + 1, base + 2});
+  mesh.faces.push_back({base, base + 2, base + 3});
+  mesh.material.push_back(material);
+  mesh.material.push_back(material);
+}
+
+// A closed box (4 walls + roof, outward normals) on [x0, x1] x [y0, y1], height h, on z = 0.
+void addBox(TriangleMesh& mesh, double x0, double y0, double x1, double y1, double h,
+            int material) {
+  addQuad(mesh, {x0, y0, 0}, {x0, y0, h}, {x0, y1, h}, {x0, y1, 0}, material);  // west (-x)
+  addQuad(mesh, {x1, y0, 0}, {x1, y1, 0}, {x1, y1, h}, {x1, y0, h}, material);  // east (+x)
+  addQuad(mesh, {x0, y0, 0}, {x1, y0, 0}, {x1, y0, h}, {x0, y0, h}, material);  // south (-y)
+  addQuad(mesh, {x0, y1, 0}, {x0, y1, h}, {x1, y1, h}, {x1, y1, 0}, material);  // north (+y)
+  addQuad(mesh, {x0, y0, h}, {x1, y0, h}, {x1, y1, h}, {x0, y1, h}, material);  // roof
+}
+
+SensorConfig quietSensor(double incidence, double spacing = 1.0) {
+  SensorConfig s;
+  s.incidenceDeg = incidence;
+  s.azimuthSpacingM = s.rangeSpacingM = spacing;
+  s.speckle = false;
+  s.doubleBounce = false;
+  s.materials = {SarMaterial{0.2, 0.0, 0.0, 1.0, 0.0}};  // sigma0 = 0.2 at every angle
+  return s;
+}
+
+double energy(const SarImage& image, const std::vector<float>& layer) {
+  double sum = 0;
+  for (float v : layer) sum += v;
+  return sum * image.grid.azimuthSpacingM * image.grid.rangeSpacingM;
+}
+
+// Mean over the pixels whose whole footprint lies on the plane (away from its edges).
+double interiorMean(const SarImage& image, int margin = 2) {
+  double sum = 0;
+  long n = 0;
+  for (int r = margin; r < image.grid.rows - margin; ++r)
+    for (int c = margin; c < image.grid.cols - margin; ++c) {
+      sum += image.intensity[std::size_t(r) * image.grid.cols + c];
+      ++n;
+    }
+  return n ? sum / n : NAN;
+}
+
+TEST(Renderer, ReportsTheGlRendererString) {
+  EXPECT_NE(renderer().description().find("OpenGL"), std::string::npos) << renderer().description();
+}
+
+TEST(Renderer, FlatPlaneReadsSigma0OverSinTheta) {
+  TriangleMesh mesh;
+  addRectangle(mesh, 0, 0, 200, 150, 0);
+  for (double incidence : {20.0, 35.0, 60.0}) {
+    SensorConfig sensor = quietSensor(incidence);
+    const SarImage image = renderer().render(mesh, sensor);
+    const double expected = 0.2 / std::sin(incidence * kDeg);
+    EXPECT_NEAR(interiorMean(image), expected, 0.01 * expected) << incidence;
+    // The grid spans the plane: 150 azimuth lines, 200 sin(theta) m of slant range.
+    EXPECT_EQ(image.grid.rows, 151);
+    EXPECT_EQ(image.grid.cols, int(std::floor(200 * std::sin(incidence * kDeg))) + 1);
+    // Ground range reads sigma0.
+    sensor.range = RangeAxis::Ground;
+    EXPECT_NEAR(interiorMean(renderer().render(mesh, sensor)), 0.2, 0.002) << incidence;
+  }
+}
+
+TEST(Renderer, EnergyIsConservedAtAnyPixelSize) {
+  // A flat plane and a slope facing the sensor (heading 0, right look: the sensor is west),
+  // rising 20 degrees towards the east, away from the plane so nothing is hidden.
+  TriangleMesh mesh;
+  addRectangle(mesh, 0, 0, 120, 100, 0);
+  const double slope = 20 * kDeg, run = 40;
+  addQuad(mesh, {200, 0, 0}, {200 + run, 0, run * std::tan(slope)},
+          {200 + run, 100, run * std::tan(slope)}, {200, 100, 0}, 0);
+  const double slopeArea = 100 * run / std::cos(slope);
+  for (double spacing : {1.0, 4.0, 0.25}) {
+    SensorConfig sensor = quietSensor(35, spacing);
+    sensor.materials = {SarMaterial{0.3, 1.0, 0.0, 1.0, 0.0}};  // sigma0 = 0.3 cos(theta_l)
+    RenderStats stats;
+    const SarImage image = renderer().render(mesh, sensor, &stats);
+    const double expected =
+        0.3 * std::cos(35 * kDeg) * 120 * 100 + 0.3 * std::cos(15 * kDeg) * slopeArea;
+    EXPECT_NEAR(energy(image, image.single), expected, 0.005 * expected) << spacing;
+    EXPECT_LT(stats.energyOutsideGrid, 1e-6 * expected);
+  }
+}
+
+// The box scene of the layover / shadow / dihedral tests: heading 0, right look (sensor west),
+// ground [0, 300] x [0, 100], box [100, 140] x [20, 80] of height h.
+struct BoxScene {
+  double h = 20, theta = 35 * kDeg;
+  TriangleMesh mesh;
+  SensorConfig sensor;
+  BoxScene() {
+    addRectangle(mesh, 0, 0, 300, 100, 0, 0);
+    addBox(mesh, 100, 20, 140, 80, h, 1);
+    sensor = quietSensor(35);
+    sensor.doubleBounce = true;
+    sensor.materials = {SarMaterial{0.1, 1, 0.5, 0.2, 0}, SarMaterial{0.1, 1, 1.0, 0.2, 0}};
+  }
+  // Column (fractional, pixel centres at integers) of a slant range -u.P.
+  double column(const SarImage& image, double range) const {
+    return (range - image.grid.range0M) / image.grid.rangeSpacingM;
+  }
+};
+
+TEST(Renderer, BoxBuildingLayoverShadowAndDihedral) {
+  BoxScene scene;
+  scene.sensor.oversampling = 4;
+  const SarImage image = renderer().render(scene.mesh, scene.sensor);
+  const double st = std::sin(scene.theta), ct = std::cos(scene.theta);
+  const int cols = image.grid.cols;
+  const double footRange = 100 * st;  // -u.P of the west wall's foot
+  int checked = 0;
+  for (int r = 0; r < image.grid.rows; ++r) {
+    const double azimuth = image.grid.azimuth0M + r * image.grid.azimuthSpacingM;
+    if (azimuth < 25 || azimuth > 75) continue;  // lines across the box, away from its ends
+    ++checked;
+    const float* lay = &image.layover[std::size_t(r) * cols];
+    const float* sh = &image.shadow[std::size_t(r) * cols];
+    const float* dbl = &image.doubles[std::size_t(r) * cols];
+    const double layoverLength = std::accumulate(lay, lay + cols, 0.0);
+    const double shadowLength = std::accumulate(sh, sh + cols, 0.0);
+    EXPECT_NEAR(layoverLength, scene.h * ct, 0.5) << "row " << r;
+    EXPECT_NEAR(shadowLength, scene.h / ct, 0.5) << "row " << r;
+    // Shadow starts at the roof's far edge and ends where the ground reappears.
+    double shadowStart = 0;
+    for (int c = 0; c < cols; ++c) shadowStart += sh[c] > 0 ? c * sh[c] : 0;
+    shadowStart = shadowStart / shadowLength - shadowLength / 2;  // centroid - half length
+    EXPECT_NEAR(shadowStart, scene.column(image, 140 * st - scene.h * ct), 0.5) << "row " << r;
+    // Double bounce: one column, at the wall foot's slant range.
+    double sum = 0, moment = 0;
+    for (int c = 0; c < cols; ++c) sum += dbl[c], moment += c * double(dbl[c]);
+    ASSERT_GT(sum, 0) << "row " << r;
+    EXPECT_NEAR(moment / sum, scene.column(image, footRange), 0.5) << "row " << r;
+    const int footCol = int(std::lround(scene.column(image, footRange)));
+    EXPECT_NEAR(dbl[footCol], sum, 0.01 * sum) << "row " << r;
+  }
+  EXPECT_EQ(checked, 50);
+  // Double-bounce energy: ground reflectivity 0.5 x wall specular 1.0 at N.H = 1 x wall area.
+  EXPECT_NEAR(energy(image, image.doubles), 0.5 * 1.0 * scene.h * 60, 0.02 * 0.5 * scene.h * 60);
+  // Single bounce holds no double-bounce power: switching double bounce off leaves it alone.
+  SensorConfig noDouble = scene.sensor;
+  noDouble.doubleBounce = false;
+  const SarImage single = renderer().render(scene.mesh, noDouble);
+  EXPECT_NEAR(energy(single, single.single), energy(image, image.single), 1e-6);
+  EXPECT_EQ(energy(single, single.doubles), 0.0);
+  // Height: the roof's layer reads h, the open ground 0.
+  const int mid = image.grid.rows / 2;
+  const int roofCol = int(std::lround(scene.column(image, 135 * st - scene.h * ct)));
+  EXPECT_NEAR(image.height[std::size_t(mid) * cols + roofCol], scene.h, 0.05);
+  EXPECT_NEAR(image.height[std::size_t(mid) * cols + 5], 0.0, 0.05);
+  EXPECT_NEAR(image.incidence[std::size_t(mid) * cols + 5], 35.0, 1e-3);
+}
+
+TEST(Renderer, SameImageAtTheOriginAndAtUtmCoordinates) {
+  BoxScene scene;
+  TriangleMesh utm = scene.mesh;
+  const Vec3 shift{513000.37, 5403000.81, 312.5};
+  for (auto& v : utm.vertices)
+    for (int k = 0; k < 3; ++k) v[k] += shift[k];
+  SensorConfig sensor = scene.sensor;
+  sensor.headingDeg = 17;  // oblique: no sample sits on a cell edge by construction
+  const SarImage a = renderer().render(scene.mesh, sensor);
+  const SarImage b = renderer().render(utm, sensor);
+  ASSERT_EQ(a.grid.rows, b.grid.rows);
+  ASSERT_EQ(a.grid.cols, b.grid.cols);
+  const SarGeometry g(sensor);
+  EXPECT_NEAR(b.grid.azimuth0M - a.grid.azimuth0M, g.azimuth(shift), 1e-6);
+  EXPECT_NEAR(b.grid.range0M - a.grid.range0M, g.slantRange(shift), 1e-6);
+  double maxValue = 0, maxDiff = 0;
+  for (std::size_t i = 0; i < a.intensity.size(); ++i) {
+    maxValue = std::max(maxValue, double(a.intensity[i]));
+    maxDiff = std::max(maxDiff, std::abs(double(a.intensity[i]) - b.intensity[i]));
+    if (std::isfinite(a.height[i])) {
+      EXPECT_NEAR(a.height[i] + shift[2], b.height[i], 1e-3);
+    }
+  }
+  EXPECT_LE(maxDiff, 1e-5 * maxValue);
+  EXPECT_NEAR(energy(a, a.intensity), energy(b, b.intensity), 1e-6 * energy(a, a.intensity));
+}
+
+TEST(Renderer, ExtremeIncidencesGiveFiniteCorrectImages) {
+  TriangleMesh mesh;
+  addRectangle(mesh, 0, 0, 400, 60, 0);
+  for (double incidence : {0.5, 89.5}) {
+    SensorConfig sensor = quietSensor(incidence, incidence < 1 ? 0.5 : 1.0);
+    const SarImage image = renderer().render(mesh, sensor);
+    for (float v : image.intensity) ASSERT_TRUE(std::isfinite(v));
+    const double expected = 0.2 / std::sin(incidence * kDeg);
+    const double area = 400 * 60;
+    EXPECT_NEAR(energy(image, image.intensity), 0.2 * area, 0.005 * 0.2 * area) << incidence;
+    if (image.grid.cols > 4) {
+      EXPECT_NEAR(interiorMean(image), expected, 0.01 * expected) << incidence;
+    } else {
+      // At 0.5 degrees 400 m of ground span 3.5 m of slant range: check the full columns.
+      const int c = 2;
+      double sum = 0;
+      for (int r = 2; r < image.grid.rows - 2; ++r) sum += image.intensity[r * image.grid.cols + c];
+      EXPECT_NEAR(sum / (image.grid.rows - 4), expected, 0.01 * expected) << incidence;
+    }
+  }
+}
+
+TEST(Renderer, DegenerateTrianglesAreSkippedAndCounted) {
+  TriangleMesh mesh;
+  addRectangle(mesh, 0, 0, 100, 100, 0);
+  const SensorConfig sensor = quietSensor(35);
+  RenderStats clean;
+  const SarImage reference = renderer().render(mesh, sensor, &clean);
+  EXPECT_EQ(clean.degenerate, 0u);
+  mesh.vertices.push_back({50, 50, 10});
+  mesh.vertices.push_back({60, 60, 20});
+  mesh.vertices.push_back({70, 70, 30});  // collinear
+  const std::uint32_t n = static_cast<std::uint32_t>(mesh.vertices.size());
+  mesh.faces.push_back({n - 3, n - 2, n - 1});
+  mesh.faces.push_back({n - 3, n - 3, n - 2});  // repeated vertex
+  mesh.material.insert(mesh.material.end(), {0, 0});
+  RenderStats stats;
+  const SarImage image = renderer().render(mesh, sensor, &stats);
+  EXPECT_EQ(stats.degenerate, 2u);
+  EXPECT_EQ(stats.triangles, 4u);
+  EXPECT_NEAR(energy(image, image.intensity), energy(reference, reference.intensity),
+              1e-6 * energy(reference, reference.intensity));
+}
+
+TEST(Renderer, FacetFacingTheSensorKeepsItsEnergyInOneRangeLine) {
+  // A 30 m x 30 m square with normal exactly u: every point has the same range.
+  const SensorConfig sensor = [] {
+    SensorConfig s = quietSensor(35);
+    s.headingDeg = 0;
+    s.materials = {SarMaterial{0.25, 1.0, 0.0, 1.0, 0.0}};
+    return s;
+  }();
+  const SarGeometry g(sensor);
+  const Vec3 side = g.f, up = g.e;  // both perpendicular to u
+  TriangleMesh mesh;
+  auto corner = [&](double a, double b) {
+    return Vec3{a * side[0] + b * up[0] + 10, a * side[1] + b * up[1] + 20,
+                a * side[2] + b * up[2]};
+  };
+  addQuad(mesh, corner(0, 0), corner(0, 30), corner(30, 30), corner(30, 0), 0);
+  RenderStats stats;
+  const SarImage image = renderer().render(mesh, sensor, &stats);
+  EXPECT_NEAR(energy(image, image.intensity), 0.25 * 900, 0.005 * 0.25 * 900);
+  int columnsWithPower = 0;
+  for (int c = 0; c < image.grid.cols; ++c) {
+    double sum = 0;
+    for (int r = 0; r < image.grid.rows; ++r) sum += image.intensity[r * image.grid.cols + c];
+    columnsWithPower += sum > 0;
+  }
+  EXPECT_EQ(columnsWithPower, 1);
+  EXPECT_NEAR(image.incidence[image.grid.cols * (image.grid.rows / 2)], 0.0, 0.1);
+}
+
+TEST(Renderer, OneByOneImage) {
+  TriangleMesh mesh;
+  addRectangle(mesh, 0, 0, 100, 100, 0);
+  SensorConfig sensor = quietSensor(35, 10.0);
+  sensor.oversampling = 16;
+  sensor.rows = 1;
+  sensor.cols = 1;
+  sensor.azimuth0M = 50;
+  sensor.range0M = 50 * std::sin(35 * kDeg);
+  RenderStats stats;
+  const SarImage image = renderer().render(mesh, sensor, &stats);
+  ASSERT_EQ(image.intensity.size(), 1u);
+  const double expected = 0.2 / std::sin(35 * kDeg);
+  EXPECT_NEAR(image.intensity[0], expected, 0.01 * expected);
+  // The rest of the plane's 10 m azimuth strip fell beyond the grid's range ends, and is counted.
+  EXPECT_NEAR(stats.energyOutsideGrid + image.intensity[0] * 100.0, 0.2 * 10 * 100, 0.005 * 200);
+}
+
+TEST(Renderer, ImageWiderThanTheTextureLimitIsTiled) {
+  // 20000 range columns: more than GL_MAX_TEXTURE_SIZE (16384 on llvmpipe); the sensor view is
+  // rendered in tiles and the SAR grid lives on the CPU.
+  TriangleMesh mesh;
+  const double length = 20000 / std::sin(35 * kDeg);
+  addRectangle(mesh, 0, 0, length, 3, 0);
+  const SensorConfig sensor = quietSensor(35);
+  RenderStats stats;
+  const SarImage image = renderer().render(mesh, sensor, &stats);
+  EXPECT_GT(image.grid.cols, 16384);
+  EXPECT_GT(stats.tiles, 1);
+  EXPECT_NEAR(energy(image, image.intensity), 0.2 * length * 3, 0.005 * 0.2 * length * 3);
+  const double expected = 0.2 / std::sin(35 * kDeg);
+  double sum = 0;
+  for (int c = 100; c < 19900; ++c) sum += image.intensity[std::size_t(image.grid.cols) + c];
+  EXPECT_NEAR(sum / 19800, expected, 0.01 * expected);
+}
+
+TEST(Renderer, SmallTilesGiveTheSameImage) {
+  BoxScene scene;
+  GlRendererOptions options;
+  options.maxTileSize = 37;
+  auto tiled = makeGlSarRenderer(options);
+  RenderStats stats;
+  const SarImage a = renderer().render(scene.mesh, scene.sensor);
+  const SarImage b = tiled->render(scene.mesh, scene.sensor, &stats);
+  EXPECT_GT(stats.tiles, 20);
+  ASSERT_EQ(a.intensity.size(), b.intensity.size());
+  EXPECT_NEAR(energy(a, a.intensity), energy(b, b.intensity), 1e-3 * energy(a, a.intensity));
+  double diff = 0;
+  for (std::size_t i = 0; i < a.intensity.size(); ++i)
+    diff += std::abs(a.intensity[i] - b.intensity[i]);
+  EXPECT_LE(diff, 1e-4 * energy(a, a.intensity));  // sum |a - b| x cell area (1 m^2)
+}
+
+TEST(Renderer, MeshErrorsNameTheFace) {
+  TriangleMesh mesh;
+  addRectangle(mesh, 0, 0, 10, 10, 0);
+  mesh.material[1] = 3;
+  try {
+    renderer().render(mesh, quietSensor(35));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "mesh: face 1: material 3 is not in the sensor's materials (1 given)");
+  }
+  mesh.material[1] = 0;
+  mesh.vertices[2][0] = NAN;
+  try {
+    renderer().render(mesh, quietSensor(35));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "mesh: vertex 2: coordinate is not finite");
+  }
+}
+
+TEST(Renderer, EmptyMeshGivesAnEmptyOneByOneImage) {
+  const SarImage image = renderer().render(TriangleMesh{}, quietSensor(35));
+  ASSERT_EQ(image.intensity.size(), 1u);
+  EXPECT_EQ(image.intensity[0], 0.f);
+}
+
+}  // namespace
+}  // namespace lisar
