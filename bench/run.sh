@@ -5,3 +5,6 @@ set -euo pipefail
 build="${1:-build}"
 cd "$(dirname "$0")/.."
 run() { echo "== $1"; "$build/bench/$1" "${@:2}"; echo; }
+run bench_las_read
+run bench_render
+run bench_mesh
