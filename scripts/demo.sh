@@ -10,6 +10,15 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLISAR_BUILD_TES
 cmake --build build -j"$(nproc)" --target lisar
 out=out/demo
 mkdir -p "$out"
-build/tools/lisar synth -o "$out/city"
-build/tools/lisar info "$out/city/cloud.las"
-echo "outputs in $out/"
+# The scene file: the synthetic city (generated on the fly), a 4-look X-band image at 35 degrees.
+cat > "$out/scene.json" <<'JSON'
+{
+  "input": "synthetic",
+  "output": ".",
+  "synthetic": {"seed": 1, "extent": 300, "density": 6},
+  "sensor": {"incidence_deg": 35, "heading_deg": 0, "look": "right", "band": "X",
+             "azimuth_spacing_m": 0.5, "range_spacing_m": 0.5, "looks": 4}
+}
+JSON
+build/tools/lisar run "$out/scene.json"
+echo "outputs in $out/ (quicklook: $out/sar/quicklook.png, map: $out/products/geocoded.tif)"

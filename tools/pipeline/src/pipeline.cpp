@@ -420,7 +420,7 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   c.baseDir = baseDir;
   auto resolve = [&](const std::string& p) {
     const fs::path path(p);
-    return path.is_absolute() ? path : baseDir / path;
+    return (path.is_absolute() ? path : baseDir / path).lexically_normal();
   };
   c.out = resolve(c.scene["output"].get<std::string>());
   ensureDirectory(c.out / ".lisar");
