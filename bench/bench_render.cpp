@@ -1,0 +1,142 @@
+// SAR renderer benchmark: a synthetic city (ground grid + box buildings) rendered through the
+// EGL/OpenGL renderer, time split into upload / render / read-back / CPU scatter; curves over
+// the triangle count and the image size. Goal (issue 7): 550k triangles at 2048 x 2048 in <= 1 s
+// on a 2-core CPU through llvmpipe.
+//   bench_render [--quick] [--runs N] [--device I]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "lisar/simulate/renderer.hpp"
+
+namespace {
+
+using namespace lisar;
+
+// A city over [0, width] (x, range) x [0, length] (y, azimuth): a ground grid of cells x cells
+// quads (2 triangles each, z gently undulating) and boxes of 10 triangles (no floor).
+TriangleMesh makeCity(std::size_t targetTriangles, double width, double length) {
+  TriangleMesh mesh;
+  const std::size_t groundTriangles = targetTriangles / 3;
+  const int cells = std::max(1, int(std::sqrt(groundTriangles / 2.0)));
+  const double cx = width / cells, cy = length / cells;
+  for (int j = 0; j <= cells; ++j)
+    for (int i = 0; i <= cells; ++i)
+      mesh.vertices.push_back({i * cx, j * cy, 0.5 * std::sin(i * 0.05) * std::cos(j * 0.07)});
+  auto vid = [&](int i, int j) { return std::uint32_t(j * (cells + 1) + i); };
+  for (int j = 0; j < cells; ++j)
+    for (int i = 0; i < cells; ++i) {
+      mesh.faces.push_back({vid(i, j), vid(i + 1, j), vid(i + 1, j + 1)});
+      mesh.faces.push_back({vid(i, j), vid(i + 1, j + 1), vid(i, j + 1)});
+    }
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(0, width - 30), uy(0, length - 30), us(6, 25),
+      uh(5, 40);
+  while (mesh.faces.size() + 10 <= targetTriangles) {
+    const double x0 = ux(rng), y0 = uy(rng), x1 = x0 + us(rng), y1 = y0 + us(rng), h = uh(rng);
+    const auto b = std::uint32_t(mesh.vertices.size());
+    for (double z : {0.0, h})
+      mesh.vertices.insert(mesh.vertices.end(),
+                           {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}});
+    const std::uint32_t q[5][4] = {
+        {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}, {4, 5, 6, 7}};
+    for (const auto& f : q) {
+      mesh.faces.push_back({b + f[0], b + f[1], b + f[2]});
+      mesh.faces.push_back({b + f[0], b + f[2], b + f[3]});
+    }
+  }
+  mesh.material.assign(mesh.faces.size(), 0);
+  return mesh;
+}
+
+struct Row {
+  std::size_t triangles;
+  int size, k;
+  RenderStats stats;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int runs) {
+  const double theta = 35 * M_PI / 180;
+  // The city fills a size x size image at 1 m: `size` m of azimuth, size / sin(theta) m of
+  // ground range.
+  const TriangleMesh mesh = makeCity(triangles, size / std::sin(theta), size);
+  SensorConfig sensor;
+  sensor.incidenceDeg = 35;
+  sensor.oversampling = k;
+  sensor.speckle = false;
+  sensor.doubleBounce = true;
+  sensor.materials = {SarMaterial{0.1, 1, 0.3, 0.2, 0}};
+  sensor.rows = size;
+  sensor.cols = size;
+  sensor.azimuth0M = 0.5;
+  sensor.range0M = 0.5 - 20 * std::cos(theta);  // leaves room for the layover of 40 m towers
+  std::vector<double> up, render, read, scatter, total;
+  Row row{mesh.faces.size(), size, k, {}};
+  for (int r = 0; r < runs; ++r) {
+    RenderStats s;
+    renderer.render(mesh, sensor, &s);
+    up.push_back(s.uploadS), render.push_back(s.renderS), read.push_back(s.readbackS);
+    scatter.push_back(s.scatterS), total.push_back(s.totalS);
+    row.stats = s;
+  }
+  row.stats.uploadS = median(up), row.stats.renderS = median(render);
+  row.stats.readbackS = median(read), row.stats.scatterS = median(scatter);
+  row.stats.totalS = median(total);
+  return row;
+}
+
+void print(const Row& r, double baseline) {
+  std::printf("%10zu %5d x %-5d %2d %9lld %8.3f %8.3f %8.3f %8.3f %8.3f %7.2f\n", r.triangles,
+              r.size, r.size, r.k, r.stats.viewCols * r.stats.viewRows, r.stats.uploadS,
+              r.stats.renderS, r.stats.readbackS, r.stats.scatterS, r.stats.totalS,
+              r.stats.totalS / baseline);
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool quick = false;
+  int runs = 3;
+  lisar::GlRendererOptions options;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--quick"))
+      quick = true;
+    else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc)
+      runs = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--device") && i + 1 < argc)
+      options.device = std::atoi(argv[++i]);
+    else {
+      std::fprintf(stderr, "usage: bench_render [--quick] [--runs N] [--device I]\n");
+      return 2;
+    }
+  }
+  auto renderer = lisar::makeGlSarRenderer(options);
+  std::printf(
+      "renderer: %s\nmedian of %d runs; seconds; ratio = total / total of the reference "
+      "(550k triangles, 2048 x 2048, k = 1)\n",
+      renderer->description().c_str(), runs);
+  std::printf("%10s %13s %2s %9s %8s %8s %8s %8s %8s %7s\n", "triangles", "image", "k", "samples",
+              "upload", "render", "readback", "scatter", "total", "ratio");
+  const Row reference = measure(*renderer, 550000, 2048, 1, runs);
+  const double base = reference.stats.totalS;
+  print(reference, base);
+  if (quick) return 0;
+  std::printf("-- triangle count at 2048 x 2048, k = 1\n");
+  for (std::size_t n : {100000ul, 1000000ul, 2000000ul, 5000000ul})
+    print(measure(*renderer, n, 2048, 1, runs), base);
+  std::printf("-- image size at 550k triangles, k = 1\n");
+  for (int size : {512, 1024, 4096}) print(measure(*renderer, 550000, size, 1, runs), base);
+  std::printf("-- oversampling at 550k triangles, 2048 x 2048\n");
+  for (int k : {2, 4}) print(measure(*renderer, 550000, 2048, k, runs), base);
+  return 0;
+}
