@@ -8,7 +8,6 @@
 
 #include "lisar/core/atomic_file.hpp"
 #include "lisar/core/error.hpp"
-#include "lisar/lidar/io.hpp"
 #include "lisar/mesh/ply_io.hpp"
 #include "synth_internal.hpp"
 
@@ -313,12 +312,13 @@ SynthScanStats writeCity(const SyntheticCity& city, const std::filesystem::path&
   writeFileAtomic(truth / "materials.csv", materialsCsv());
   writeFileAtomic(truth / "buildings.geojson", buildingsGeoJson(s));
   writePly(truth / "scene.ply", city.mesh());
-  SynthScanStats stats;
-  PointCloud cloud = scanCityToCloud(city, &stats);
-  LasWriteOptions las;
-  las.offset = std::array<double, 3>{s.options.originE, s.options.originN, 0.0};
-  las.generatingSoftware = "lisar synth";
-  writeLas(dir / "cloud.las", cloud, las);
+  // The cloud streams to the file chunk by chunk (bounded memory); offset = the origin, so
+  // the integers are small and the same scene at another origin quantises identically.
+  synth::LasStream las(dir / "cloud.las", city.crs(),
+                       {s.options.originE, s.options.originN, 0.0}, {0.001, 0.001, 0.001},
+                       {{"region_id", "true region id (regions.csv)", 6, {}, std::nullopt}});
+  const SynthScanStats stats = scanCity(city, [&las](const PointCloud& chunk) { las.append(chunk); });
+  las.finish();
   writeFileAtomic(truth / "synth.json", synthJson(s, stats));
   return stats;
 }
