@@ -10,6 +10,7 @@
 #include "lisar/core/error.hpp"
 #include "lisar/lidar/dsm.hpp"
 #include "lisar/lidar/io.hpp"
+#include "lisar/mesh/cityjson.hpp"
 #include "lisar/mesh/obj_io.hpp"
 #include "lisar/mesh/ply_io.hpp"
 #include "lisar/mesh/raster_mesh.hpp"
@@ -17,7 +18,7 @@
 namespace {
 
 struct Opts {
-  std::string in, out, materials, holes = "bridge";
+  std::string in, out, materials, holes = "bridge", lod;
   double maxError = 1.0, resolution = 1.0;
   std::size_t maxTriangles = 0;
   bool walls = false, noRemoval = false, ascii = false;
@@ -33,8 +34,8 @@ std::string lowerExtension(const std::filesystem::path& p) {
 lisar::tools::Action setup(CLI::App& sub) {
   auto o = std::make_shared<Opts>();
   sub.add_option("input", o->in,
-                 "Height raster (.tif, .png 16-bit, .exr) or point cloud (.las, .pcd: a DSM from "
-                 "first returns at --resolution)")
+                 "Height raster (.tif, .png 16-bit, .exr), point cloud (.las, .pcd: a DSM from "
+                 "first returns at --resolution) or CityJSON city model (.json: converted)")
       ->required();
   sub.add_option("-o,--output", o->out, "Mesh: .ply (binary, face material) or .obj (+ .mtl)")
       ->required();
@@ -61,6 +62,7 @@ lisar::tools::Action setup(CLI::App& sub) {
       ->capture_default_str();
   sub.add_option("--resolution", o->resolution, "DSM cell (m) for point-cloud input")
       ->capture_default_str();
+  sub.add_option("--lod", o->lod, "CityJSON: the LoD to take (default: each object's highest)");
   sub.add_flag("--no-removal", o->noRemoval, "Skip the redundant-vertex removal pass");
   sub.add_flag("--ascii", o->ascii, "ASCII PLY instead of binary");
   return [o] {
@@ -78,6 +80,26 @@ lisar::tools::Action setup(CLI::App& sub) {
     o->mesh.tin.removeRedundant = !o->noRemoval;
     o->mesh.walls = o->walls;
     const std::string inExt = lowerExtension(o->in);
+    auto write = [&](const lisar::TriangleMesh& mesh) {
+      if (outExt == ".obj")
+        lisar::writeObj(o->out, mesh);
+      else
+        lisar::writePly(o->out, mesh,
+                        o->ascii ? lisar::PlyEncoding::Ascii : lisar::PlyEncoding::Binary);
+    };
+    if (inExt == ".json") {
+      lisar::CityJsonOptions city;
+      city.lod = o->lod;
+      lisar::CityJsonReport report;
+      const lisar::TriangleMesh mesh = lisar::readCityJson(o->in, city, &report);
+      write(mesh);
+      std::printf(
+          "mesh: CityJSON %s, %zu objects (%zu skipped), %zu polygons -> %zu triangles, %zu "
+          "vertices; materials 1 roof, 2 wall, 3 ground, 4 other, 0 none\n",
+          report.version.c_str(), report.objects, report.skippedObjects, report.polygons,
+          mesh.faceCount(), mesh.vertexCount());
+      return 0;
+    }
     lisar::RasterF heights;
     if (inExt == ".las" || inExt == ".laz" || inExt == ".pcd") {
       lisar::DsmOptions dsm;
@@ -96,10 +118,7 @@ lisar::tools::Action setup(CLI::App& sub) {
     }
     lisar::RasterMeshReport report;
     const lisar::TriangleMesh mesh = lisar::meshFromRaster(heights, o->mesh, &report);
-    if (outExt == ".obj")
-      lisar::writeObj(o->out, mesh);
-    else
-      lisar::writePly(o->out, mesh, o->ascii ? lisar::PlyEncoding::Ascii : lisar::PlyEncoding::Binary);
+    write(mesh);
     std::printf(
         "mesh: %d x %d samples -> %zu triangles, %zu vertices (%zu tile%s); max error %.4f m, "
         "RMS %.4f m over %zu samples; %.3f s\n",

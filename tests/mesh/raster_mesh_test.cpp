@@ -275,5 +275,40 @@ TEST(MeshCli, MeshesAGeoTiffToPlyAndObj) {
   EXPECT_FALSE(std::filesystem::exists(dir / "x.ply"));
 }
 
+TEST(MeshCli, ConvertsCityJson) {
+  LISAR_REQUIRE_DATA(data);
+  test::TempDir dir;
+  const auto res = test::runLisar("mesh " + (data / "cityjson" / "DH_01_subs.city.json").string() +
+                                  " -o " + (dir / "city.ply").string());
+  ASSERT_EQ(res.exitCode, 0) << res.err;
+  EXPECT_NE(res.out.find("CityJSON 1.1"), std::string::npos) << res.out;
+  const TriangleMesh m = readPly(dir / "city.ply");
+  EXPECT_GT(m.faces.size(), 50u);
+  EXPECT_EQ(m.material.size(), m.faces.size());
+}
+
+}  // namespace
+}  // namespace lisar
+
+namespace lisar {
+namespace {
+
+TEST(MeshCli, MeshesAPointCloudThroughItsFirstReturnDsm) {
+  LISAR_REQUIRE_DATA(data);
+  test::TempDir dir;
+  const auto res = test::runLisar("mesh " + (data / "las" / "autzen-utm.las").string() + " -o " +
+                                  (dir / "dsm.ply").string() + " --resolution 10 --max-error 0.5");
+  ASSERT_EQ(res.exitCode, 0) << res.err;
+  const TriangleMesh m = readPly(dir / "dsm.ply");
+  EXPECT_GT(m.faces.size(), 2u);
+  EXPECT_NE(m.crsWkt.find("26910"), std::string::npos);  // NAD83 / UTM 10N from the GeoKeys
+  for (const auto& v : m.vertices) {  // UTM 10N metres, Eugene, Oregon
+    ASSERT_GT(v[0], 400000);
+    ASSERT_LT(v[0], 700000);
+    ASSERT_GT(v[1], 4800000);
+    ASSERT_LT(v[1], 5000000);
+  }
+}
+
 }  // namespace
 }  // namespace lisar
