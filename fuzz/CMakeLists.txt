@@ -7,3 +7,10 @@ foreach(source ${fuzz_sources})
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(${name} PRIVATE lisar::lidar lisar::core)
 endforeach()
+# Instrument the lidar library too (not only the fuzz entry points), so libFuzzer sees the LAS
+# reader's coverage; consumers get the matching runtime through the INTERFACE link options.
+# In a fuzz build tree, build the fuzz_* targets (configure with -DLISAR_BUILD_BENCH=OFF).
+if(TARGET lisar_lidar)
+  target_compile_options(lisar_lidar PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  target_link_options(lisar_lidar INTERFACE -fsanitize=fuzzer-no-link,address,undefined)
+endif()

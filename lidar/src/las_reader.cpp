@@ -470,6 +470,10 @@ PointCloud readLasFile(const std::filesystem::path& path, const ReadOptions& opt
 
 }  // namespace las
 
+LasHeaderInfo readLasHeader(const std::filesystem::path& path, const ReadOptions& options) {
+  return LasReader(path, options).info();
+}
+
 void readLasChunked(const std::filesystem::path& path, std::size_t chunkPoints,
                     const std::function<void(const PointCloud& chunk)>& sink,
                     const ReadOptions& options, LasHeaderInfo* header) {

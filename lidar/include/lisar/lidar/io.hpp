@@ -54,6 +54,9 @@ struct LasHeaderInfo {
   std::string crsSource;       // "OGC WKT VLR", "GeoKeys", "--crs" or "none"
 };
 
+// Reads and checks the header, VLRs and EVLRs of a LAS file (not the points).
+LasHeaderInfo readLasHeader(const std::filesystem::path& path, const ReadOptions& options = {});
+
 // Streams a LAS file in chunks of at most chunkPoints points: `sink` receives each chunk (a
 // PointCloud holding only that chunk's points; crs set). Memory stays bounded by the chunk.
 void readLasChunked(const std::filesystem::path& path, std::size_t chunkPoints,
