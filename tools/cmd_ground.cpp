@@ -38,6 +38,10 @@ lisar::tools::Action setup(CLI::App& sub) {
   sub.add_option("--threshold", s.threshold, "SMRF elevation threshold, m")->capture_default_str();
   sub.add_option("--scalar", s.scalar, "SMRF elevation scalar, m per unit slope")
       ->capture_default_str();
+  sub.add_option("--mean-passes", s.meanPasses,
+                 "SMRF refinement passes against the cell mean of the ground (lisar extension; 0 = "
+                 "Pingel et al.)")
+      ->capture_default_str();
   auto& p = o->ground.pmf;
   sub.add_option("--pmf-cell", p.cell, "PMF cell size, m")->capture_default_str();
   sub.add_option("--pmf-window", p.maxWindow, "PMF max window width, m")->capture_default_str();
