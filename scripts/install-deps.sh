@@ -12,6 +12,7 @@ packages=(
   libopenexr-dev libgdal-dev gdal-bin libproj-dev proj-bin
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libpng-dev zlib1g-dev
   libeigen3-dev libboost-dev
+  munge slurmctld slurmd slurm-client
 )
 missing=()
 for p in "${packages[@]}"; do

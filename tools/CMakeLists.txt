@@ -7,6 +7,8 @@ add_library(lisar::pipeline ALIAS lisar_pipeline)
 target_include_directories(lisar_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/include)
 target_link_libraries(lisar_pipeline PUBLIC lisar::flags lisar::core lisar::lidar lisar::mesh
                                             lisar::roughness lisar::simulate lisar_dep::json)
+# lisar batch mosaics with GDAL's utilities (GDALBuildVRT, GDALTranslate).
+target_link_libraries(lisar_pipeline PRIVATE lisar_dep::gdal)
 
 file(GLOB command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 add_executable(lisar main.cpp command_registry.cpp ${command_sources})
