@@ -12,12 +12,15 @@
 namespace lisar {
 namespace {
 
-// Heights with every nodata value as NaN (the TIN treats NaN as "no constraint").
-std::vector<float> heightsWithNan(const RasterF& raster) {
-  std::vector<float> h(raster.values);
-  for (float& v : h)
-    if (raster.isNodata(v) || !std::isfinite(v)) v = std::numeric_limits<float>::quiet_NaN();
-  return h;
+// Heights with every nodata value as NaN (the TIN treats NaN as "no constraint"). Copies the
+// raster only when some value needs replacing (a 16k x 16k raster is 1 GiB).
+const std::vector<float>& heightsWithNan(const RasterF& raster, std::vector<float>& copy) {
+  auto needsNan = [&](float v) { return !std::isnan(v) && (raster.isNodata(v) || !std::isfinite(v)); };
+  if (std::none_of(raster.values.begin(), raster.values.end(), needsNan)) return raster.values;
+  copy = raster.values;
+  for (float& v : copy)
+    if (needsNan(v)) v = std::numeric_limits<float>::quiet_NaN();
+  return copy;
 }
 
 std::int32_t materialAt(const RasterMeshOptions& options, double x, double y) {
@@ -68,7 +71,8 @@ TriangleMesh meshFromRaster(const RasterF& raster, const RasterMeshOptions& opti
                        " samples; a mesh needs at least 2 x 2"));
   if (options.tileSize != 0 && options.tileSize < 2)
     throw Error(concat("mesh: tile size must be >= 2 samples, got ", options.tileSize));
-  const std::vector<float> h = heightsWithNan(raster);
+  std::vector<float> copy;
+  const std::vector<float>& h = heightsWithNan(raster, copy);
   const GeoTransform& gt = raster.transform;
   // Pixel-space orientation is positive in (col, row); flip where the geotransform mirrors.
   const double det = gt.t[1] * gt.t[5] - gt.t[2] * gt.t[4];
