@@ -28,8 +28,8 @@ lisar::tools::Action setup(CLI::App& sub) {
                  "has HeightAboveGround (lisar normalize)");
   sub.add_option("-o,--output", o->out, "Output directory")->required();
   sub.add_option("--regions", o->regions,
-                 "grid:SIZE (metres), classes (LAS classes), or a polygon file (GeoJSON, GPKG, "
-                 "Shapefile)")
+                 "grid:SIZE (metres), classes (LAS classes), a polygon file (GeoJSON, GPKG, "
+                 "Shapefile), or a raster of region ids (GeoTIFF)")
       ->capture_default_str();
   sub.add_option("--bands", o->bands, "Radar bands (X 3.1 cm, C 5.6, S 9.4, L 23.5, P 69)")
       ->capture_default_str();
@@ -46,6 +46,15 @@ lisar::tools::Action setup(CLI::App& sub) {
       ->capture_default_str();
   sub.add_option("--surface", o->surface,
                  "Points for sigma_h: first (the visible surface), last, all")
+      ->capture_default_str();
+  sub.add_option("--detrend-tile", o->estimate.detrendTileM,
+                 "Fit a plane per tile of this size (m) instead of one per region (0: per region)")
+      ->capture_default_str();
+  sub.add_option("--clip", o->estimate.clipSigmas,
+                 "Drop plane residuals beyond this many robust sigmas (0: keep all)")
+      ->capture_default_str();
+  sub.add_option("--canopy-cell", o->estimate.canopyCellM,
+                 "Cell (m) of the canopy surface used for sigma_h in vegetated regions")
       ->capture_default_str();
   sub.add_option("--cell", o->estimate.rasterCellM,
                  "Raster cell (m) for polygon and class regions")
@@ -76,6 +85,8 @@ lisar::tools::Action setup(CLI::App& sub) {
     if (o->estimate.regions.kind == rough::RegionKind::Polygons)
       o->estimate.polygons =
           rough::readPolygonRegions(o->estimate.regions.file, cloud.crs, o->idField, o->layer);
+    if (o->estimate.regions.kind == rough::RegionKind::Labels)
+      o->estimate.labels = rough::readLabelRaster(o->estimate.regions.file, cloud.crs);
     std::unique_ptr<lisar::RasterF> dtm;
     if (!o->dtm.empty()) dtm = std::make_unique<lisar::RasterF>(lisar::readRasterF(o->dtm));
     rough::RoughnessResult result;

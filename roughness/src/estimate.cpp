@@ -55,12 +55,20 @@ void validate(const EstimateOptions& o) {
   if (!(o.canopyPercentile >= 0 && o.canopyPercentile <= 100))
     throw Error(concat(kStage, ": --canopy-percentile ", o.canopyPercentile,
                        " must be in [0, 100]"));
+  if (!(o.detrendTileM >= 0 && std::isfinite(o.detrendTileM)))
+    throw Error(concat(kStage, ": --detrend-tile ", o.detrendTileM, " must be >= 0"));
+  if (!(o.clipSigmas >= 0 && std::isfinite(o.clipSigmas)))
+    throw Error(concat(kStage, ": --clip ", o.clipSigmas, " must be >= 0"));
+  if (!(o.canopyCellM > 0 && std::isfinite(o.canopyCellM)))
+    throw Error(concat(kStage, ": --canopy-cell ", o.canopyCellM, " must be > 0"));
   if (!(o.rasterCellM > 0 && std::isfinite(o.rasterCellM)))
     throw Error(concat(kStage, ": --cell ", o.rasterCellM, " must be a positive size in metres"));
   if (o.regions.kind == RegionKind::Grid && !(o.regions.gridSizeM > 0))
     throw Error(concat(kStage, ": the grid size must be positive"));
   if (o.regions.kind == RegionKind::Polygons && o.polygons.empty())
     throw Error(concat(kStage, ": no polygon regions given"));
+  if (o.regions.kind == RegionKind::Labels && o.labels.values.empty())
+    throw Error(concat(kStage, ": no label raster given"));
 }
 
 struct Extent {
@@ -70,10 +78,11 @@ struct Extent {
 // A north-up grid over the extent with cells aligned to multiples of the cell size.
 Raster<std::int32_t> makeGrid(const Extent& e, double cell, const std::string& what,
                               double cellMetres, std::uint64_t maxCells) {
+  // A point exactly on the far edge joins the last cell (no extra row or column for it).
   const double originX = std::floor(e.minX / cell) * cell;
-  const double originY = (std::floor(e.maxY / cell) + 1.0) * cell;
-  const double colsD = std::floor((e.maxX - originX) / cell) + 1.0;
-  const double rowsD = std::floor((originY - e.minY) / cell) + 1.0;
+  const double originY = std::ceil(e.maxY / cell) * cell;
+  const double colsD = std::max(1.0, std::ceil((e.maxX - originX) / cell));
+  const double rowsD = std::max(1.0, std::ceil((originY - e.minY) / cell));
   if (!(colsD * rowsD <= double(maxCells)) || colsD > 2e9 || rowsD > 2e9)
     throw Error(concat(kStage, ": ", what, " of ", cellMetres, " m over the cloud's extent needs ",
                        colsD, " x ", rowsD, " = ", colsD * rowsD,
@@ -222,7 +231,7 @@ const char* surfacePointsName(SurfacePoints s) {
 }
 
 PlaneFit fitPlaneResiduals(const std::vector<double>& x, const std::vector<double>& y,
-                           const std::vector<double>& h) {
+                           const std::vector<double>& h, std::vector<double>* residualsOut) {
   PlaneFit fit;
   const std::size_t n = h.size();
   if (n == 0) return fit;
@@ -262,6 +271,7 @@ PlaneFit fitPlaneResiduals(const std::vector<double>& x, const std::vector<doubl
     residuals[i] = r;
     ssr += r * r;
   }
+  if (residualsOut) *residualsOut = residuals;
   fit.mean = h0 + mh;
   fit.slopeDeg = std::atan(std::hypot(bx, by)) * 180.0 / std::numbers::pi;
   fit.sigma = n > std::size_t(fit.parameters) ? std::sqrt(ssr / double(n - fit.parameters)) : 0.0;
@@ -269,6 +279,75 @@ PlaneFit fitPlaneResiduals(const std::vector<double>& x, const std::vector<doubl
   for (double& r : residuals) r = std::abs(r - med);
   fit.robustSigma = 1.4826 * medianInPlace(residuals);
   return fit;
+}
+
+SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<double>& y,
+                            const std::vector<double>& h, double tileM, double clipSigmas) {
+  SurfaceFit out;
+  const std::size_t n = h.size();
+  if (n == 0) return out;
+  const PlaneFit whole = fitPlaneResiduals(x, y, h);
+  out.mean = whole.mean;
+  out.slopeDeg = whole.slopeDeg;
+  std::vector<std::uint32_t> active(n);
+  std::iota(active.begin(), active.end(), 0u);
+  std::vector<double> gx, gy, gh, gr, residuals, work;
+  std::vector<std::uint32_t> used;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
+  double ssr = 0, dof = 0;
+  for (int round = 0; round < 6; ++round) {
+    // Groups of points sharing one plane: the whole region, or its tiles.
+    keyed.clear();
+    for (std::uint32_t i : active) {
+      std::uint64_t key = 0;
+      if (tileM > 0) {
+        // Tiles at multiples of the tile size (coordinates in metres), so that they line up.
+        const auto tx = std::uint32_t(std::int64_t(std::floor(x[i] / tileM)));
+        const auto ty = std::uint32_t(std::int64_t(std::floor(y[i] / tileM)));
+        key = std::uint64_t(tx) << 32 | std::uint64_t(ty);
+      }
+      keyed.emplace_back(key, i);
+    }
+    if (tileM > 0) std::sort(keyed.begin(), keyed.end());
+    residuals.clear();
+    used.clear();
+    ssr = 0, dof = 0;
+    for (std::size_t a = 0; a < keyed.size();) {
+      std::size_t b = a;
+      while (b < keyed.size() && keyed[b].first == keyed[a].first) ++b;
+      if (b - a >= 4 || tileM <= 0) {
+        gx.clear(), gy.clear(), gh.clear();
+        for (std::size_t k = a; k < b; ++k) {
+          const std::uint32_t i = keyed[k].second;
+          gx.push_back(x[i]), gy.push_back(y[i]), gh.push_back(h[i]);
+          used.push_back(i);
+        }
+        const PlaneFit fit = fitPlaneResiduals(gx, gy, gh, &gr);
+        for (double r : gr) residuals.push_back(r), ssr += r * r;
+        dof += double(gr.size()) - std::min<double>(double(gr.size()), fit.parameters);
+      }
+      a = b;
+    }
+    if (residuals.empty()) break;
+    work = residuals;
+    const double med = medianInPlace(work);
+    for (double& r : work) r = std::abs(r - med);
+    const double robust = 1.4826 * medianInPlace(work);
+    if (round == 0) out.robustSigma = robust;
+    if (clipSigmas <= 0 || !(robust > 0) || round == 5) break;
+    // Drop the outliers and fit again.
+    const double limit = clipSigmas * robust;
+    std::vector<std::uint32_t> keep;
+    keep.reserve(used.size());
+    for (std::size_t k = 0; k < used.size(); ++k)
+      if (std::abs(residuals[k] - med) <= limit) keep.push_back(used[k]);
+    if (keep.size() == used.size()) break;
+    active.swap(keep);
+  }
+  out.used = used.size();
+  out.clipped = n - used.size();
+  out.sigma = dof > 0 ? std::sqrt(ssr / dof) : (residuals.empty() ? kNaN : 0.0);
+  return out;
 }
 
 RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
@@ -422,6 +501,36 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
       a = b;
     }
     result.regionRaster = std::move(grid);
+  } else if (options.regions.kind == RegionKind::Labels) {
+    const Raster<std::int32_t>& labels = options.labels;
+    if (std::uint64_t(labels.cols) * std::uint64_t(labels.rows) > options.maxRasterCells)
+      throw Error(concat(kStage, ": the label raster has ", labels.cols, " x ", labels.rows,
+                         " cells, more than the limit of ", options.maxRasterCells,
+                         " (--max-cells)"));
+    std::vector<std::int32_t> sorted;
+    for (std::int32_t v : labels.values)
+      if (v >= 0) sorted.push_back(v);
+    std::sort(sorted.begin(), sorted.end());
+    sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
+    for (std::int32_t v : sorted) {
+      Region region;
+      region.id = std::to_string(v);
+      result.regions.push_back(std::move(region));
+    }
+    Raster<std::int32_t> grid = labels;
+    for (auto& v : grid.values)
+      if (v >= 0)
+        v = std::int32_t(std::lower_bound(sorted.begin(), sorted.end(), v) - sorted.begin());
+    std::vector<std::int32_t> regionOf(n, -1);
+    detail::parallelFor(n, threads, 1 << 16, [&](std::size_t b, std::size_t e, int) {
+      for (std::size_t i = b; i < e; ++i) {
+        const double fc = grid.transform.colOf(cloud.x[i]), fr = grid.transform.rowOf(cloud.y[i]);
+        if (!(fc >= 0 && fr >= 0 && fc < grid.cols && fr < grid.rows)) continue;
+        regionOf[i] = grid.at(int(fc), int(fr));
+      }
+    });
+    membership = membershipFromIds(regionOf, result.regions.size());
+    result.regionRaster = std::move(grid);
   } else {
     result.regions = options.polygons;
     const PolygonIndex index(result.regions, extent);
@@ -468,7 +577,8 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
   result.stats.resize(result.regions.size());
   const bool returns = result.returnsAvailable;
   struct Scratch {
-    std::vector<double> x, y, h, firstH;
+    std::vector<double> x, y, h, firstH, fx, fy;
+    std::vector<std::pair<std::uint64_t, std::size_t>> cells;
   };
   std::vector<Scratch> scratch(threads);
   const double noise2 = options.rangeNoiseM * options.rangeNoiseM;
@@ -477,7 +587,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
     Scratch& s = scratch[worker];
     for (std::size_t r = b; r < e; ++r) {
       RegionStats& st = result.stats[r];
-      s.x.clear(), s.y.clear(), s.h.clear(), s.firstH.clear();
+      s.x.clear(), s.y.clear(), s.h.clear(), s.firstH.clear(), s.fx.clear(), s.fy.clear();
       double flSum = 0, flMax = -INFINITY;
       for (std::uint64_t k = membership.offsets[r]; k < membership.offsets[r + 1]; ++k) {
         const std::uint32_t i = membership.members[k];
@@ -508,28 +618,58 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
               flMax = std::max(flMax, double(flDiff[i]));
             }
           }
-          if (hasHeight) s.firstH.push_back(hag[i]);
+          if (hasHeight) {
+            s.firstH.push_back(hag[i]);
+            s.fx.push_back(cloud.x[i] * hToM);
+            s.fy.push_back(cloud.y[i] * hToM);
+          }
         }
       }
       st.surfacePoints = s.h.size();
       st.estimated = st.surfacePoints >= options.minPoints;
       if (st.estimated) {
-        const PlaneFit fit = fitPlaneResiduals(s.x, s.y, s.h);
+        const SurfaceFit fit =
+            fitRegionSurface(s.x, s.y, s.h, options.detrendTileM, options.clipSigmas);
         st.meanHeight = fit.mean;
         st.sigmaHRaw = fit.sigma;
         st.sigmaHRobust = fit.robustSigma;
         st.slopeDeg = fit.slopeDeg;
-        st.sigmaH = noise2 > 0 ? std::sqrt(std::max(0.0, fit.sigma * fit.sigma - noise2))
-                               : fit.sigma;
-        if (noise2 > 0)
-          st.sigmaHRobust =
-              std::sqrt(std::max(0.0, fit.robustSigma * fit.robustSigma - noise2));
+        st.clippedPoints = fit.clipped;
+        auto denoise = [&](double v) {
+          return noise2 > 0 && std::isfinite(v) ? std::sqrt(std::max(0.0, v * v - noise2)) : v;
+        };
+        st.sigmaH = denoise(fit.sigma);
+        st.sigmaHRobust = denoise(fit.robustSigma);
       }
       if (returns && st.pulses >= options.minPoints) {
         st.multiReturnShare = double(st.multiPulses) / double(st.pulses);
         st.vegetated = st.multiReturnShare >= options.vegetationShare;
-        if (st.vegetated && !s.firstH.empty())
+        if (st.vegetated && !s.firstH.empty()) {
+          // The canopy surface: the highest first return per canopy cell.
+          s.cells.clear();
+          const double inv = 1.0 / options.canopyCellM;
+          for (std::size_t k = 0; k < s.firstH.size(); ++k) {
+            const auto cx = std::int64_t(std::floor((s.fx[k] - s.fx[0]) * inv)) + (1 << 20);
+            const auto cy = std::int64_t(std::floor((s.fy[k] - s.fy[0]) * inv)) + (1 << 20);
+            s.cells.emplace_back(std::uint64_t(cx) << 32 | std::uint64_t(cy), k);
+          }
+          std::sort(s.cells.begin(), s.cells.end());
+          std::vector<double> cx, cy, ch;
+          for (std::size_t a = 0; a < s.cells.size();) {
+            std::size_t b = a, top = s.cells[a].second;
+            for (; b < s.cells.size() && s.cells[b].first == s.cells[a].first; ++b)
+              if (s.firstH[s.cells[b].second] > s.firstH[top]) top = s.cells[b].second;
+            cx.push_back(s.fx[top]), cy.push_back(s.fy[top]), ch.push_back(s.firstH[top]);
+            a = b;
+          }
+          if (ch.size() >= options.minPoints && options.surface == SurfacePoints::First) {
+            const SurfaceFit canopy = fitRegionSurface(cx, cy, ch, 0.0, 0.0);
+            st.canopySurface = true;
+            st.sigmaH = st.sigmaHRaw = canopy.sigma;
+            st.sigmaHRobust = canopy.robustSigma;
+          }
           st.canopyHeight = percentileInPlace(s.firstH, options.canopyPercentile);
+        }
       }
       if (result.firstLastAvailable && st.matchedPulses > 0) {
         st.firstLastMean = flSum / double(st.matchedPulses);

@@ -223,6 +223,12 @@ std::vector<std::filesystem::path> writeRoughnessOutputs(const RoughnessResult& 
   real("sigma_h_raw", [&](std::size_t r) { return stats[r].sigmaHRaw; });
   real("sigma_h_robust", [&](std::size_t r) { return stats[r].sigmaHRobust; });
   real("slope_deg", [&](std::size_t r) { return stats[r].slopeDeg; });
+  integer("clipped_points", [&](std::size_t r) { return stats[r].clippedPoints; });
+  text("sigma_source", [&](std::size_t r) {
+    return std::string(!stats[r].estimated      ? ""
+                       : stats[r].canopySurface ? "canopy_surface"
+                                                : "points");
+  });
   real("mean_height", [&](std::size_t r) { return stats[r].meanHeight; });
   integer("pulses", [&](std::size_t r) { return stats[r].pulses; });
   integer("multi_pulses", [&](std::size_t r) { return stats[r].multiPulses; });
@@ -379,6 +385,7 @@ std::vector<std::filesystem::path> writeRoughnessOutputs(const RoughnessResult& 
     nlohmann::json doc;
     doc["regions"] = {{"kind", result.kind == RegionKind::Grid       ? "grid"
                                : result.kind == RegionKind::Classes ? "classes"
+                               : result.kind == RegionKind::Labels  ? "labels"
                                                                     : "polygons"},
                       {"count", regionCount},
                       {"estimated", estimated},
@@ -395,6 +402,9 @@ std::vector<std::filesystem::path> writeRoughnessOutputs(const RoughnessResult& 
     doc["range_noise_m"] = estimate.rangeNoiseM;
     doc["vegetation_share"] = estimate.vegetationShare;
     doc["canopy_percentile"] = estimate.canopyPercentile;
+    doc["canopy_cell_m"] = estimate.canopyCellM;
+    doc["detrend_tile_m"] = estimate.detrendTileM;
+    doc["clip_sigmas"] = estimate.clipSigmas;
     doc["pulses_available"] = result.returnsAvailable;
     doc["first_last_available"] = result.firstLastAvailable;
     if (!result.firstLastNote.empty()) doc["first_last_note"] = result.firstLastNote;

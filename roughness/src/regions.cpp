@@ -80,6 +80,13 @@ RegionSpec RegionSpec::parse(const std::string& text) {
   if (!std::filesystem::exists(spec.file))
     throw Error(concat("--regions: '", text,
                        "' is neither grid:SIZE, classes, nor an existing vector file"));
+  registerGdal();
+  if (GDALDatasetH raster = GDALOpenEx(spec.file.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY,
+                                       nullptr, nullptr, nullptr)) {
+    const bool hasBands = GDALGetRasterCount(raster) > 0;
+    GDALClose(raster);
+    if (hasBands) spec.kind = RegionKind::Labels;
+  }
   return spec;
 }
 
@@ -186,6 +193,29 @@ std::vector<Region> readPolygonRegions(const std::filesystem::path& file, const 
   }
   if (regions.empty()) throw Error(concat(where, ": has no polygon features"));
   return regions;
+}
+
+Raster<std::int32_t> readLabelRaster(const std::filesystem::path& file, const Crs& targetCrs) {
+  const RasterF raw = readRasterF(file);
+  if (!raw.crsWkt.empty() && !targetCrs.empty()) {
+    OGRSpatialReference a, b;
+    if (a.importFromWkt(raw.crsWkt.c_str()) != OGRERR_NONE ||
+        b.importFromWkt(targetCrs.wkt().c_str()) != OGRERR_NONE || !a.IsSame(&b))
+      throw Error(concat(file.string(), ": the label raster's CRS differs from the point cloud's (",
+                         targetCrs.name(), "); resample it into the cloud's CRS"));
+  }
+  if (raw.transform.t[2] != 0 || raw.transform.t[4] != 0 || raw.transform.t[5] >= 0)
+    throw Error(concat(file.string(), ": only north-up label rasters are supported"));
+  Raster<std::int32_t> labels(raw.cols, raw.rows, -1);
+  labels.transform = raw.transform;
+  labels.crsWkt = raw.crsWkt;
+  labels.nodata = -1;
+  for (std::size_t i = 0; i < raw.values.size(); ++i) {
+    const float v = raw.values[i];
+    if (!raw.isNodata(v) && v > 0 && v < 2.1e9f && v == std::floor(v))
+      labels.values[i] = std::int32_t(v);
+  }
+  return labels;
 }
 
 void writePolygonFile(const std::filesystem::path& file, const std::vector<Region>& regions,

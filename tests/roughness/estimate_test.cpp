@@ -94,6 +94,38 @@ TEST(RoughnessPlaneFit, CollinearAndCoincidentPointsDoNotBreakTheFit) {
   EXPECT_FALSE(std::isnan(fit.robustSigma));
 }
 
+TEST(RoughnessPlaneFit, OutliersAreClippedAndTilesRemoveAGableRoof) {
+  // Checkerboard +-d on a plane plus 5 wall points 4 m up: clipped, sigma as without them.
+  std::vector<double> x, y, h;
+  const double d = 0.03;
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 20; ++j) {
+      x.push_back(513000.25 + i * 0.5);
+      y.push_back(5403000.25 + j * 0.5);
+      h.push_back(0.1 * i + ((i + j) % 2 ? d : -d));
+    }
+  std::vector<double> xo = x, yo = y, ho = h;
+  for (int k = 0; k < 5; ++k) xo.push_back(513000.3 + k), yo.push_back(5403000.3), ho.push_back(4.0);
+  const SurfaceFit clipped = fitRegionSurface(xo, yo, ho, 0.0, 4.0);
+  EXPECT_EQ(clipped.clipped, 5u);
+  EXPECT_NEAR(clipped.sigma, d * std::sqrt(400.0 / 397.0), 1e-9);
+  const SurfaceFit kept = fitRegionSurface(xo, yo, ho, 0.0, 0.0);
+  EXPECT_EQ(kept.clipped, 0u);
+  EXPECT_GT(kept.sigma, 0.3);
+
+  // A gable roof: ridge along x = 513005 (slopes +-0.8); one plane per region leaves the fold,
+  // 5 m tiles aligned to multiples of 5 m fit each face exactly.
+  std::vector<double> gh;
+  for (std::size_t k = 0; k < x.size(); ++k)
+    gh.push_back(0.8 * (5.0 - std::abs(x[k] - 513005.0)) + (h[k] - 0.1 * (x[k] - 513000.25) / 0.5));
+  const SurfaceFit onePlane = fitRegionSurface(x, y, gh, 0.0, 0.0);
+  EXPECT_GT(onePlane.sigma, 0.5);
+  const SurfaceFit tiles = fitRegionSurface(x, y, gh, 5.0, 4.0);
+  EXPECT_EQ(tiles.used, 400u);
+  // 4 tiles of 100 points, each a plane plus the +-d checkerboard: dof = 400 - 12.
+  EXPECT_NEAR(tiles.sigma, d * std::sqrt(400.0 / 388.0), 1e-9);
+}
+
 TEST(RoughnessEstimate, GaussianNoiseOnTiltedPlanesAtUtmCoordinates) {
   const double x0 = 513000.0, y0 = 5403000.0;
   PointCloud cloud;
@@ -401,8 +433,11 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   const double pos = 0.95 * 999;
   const double p95 = firsts[int(pos)] + (pos - int(pos)) * (firsts[int(pos) + 1] - firsts[int(pos)]);
   EXPECT_NEAR(forest.canopyHeight, p95, 1e-5);
-  // sigma_h uses first returns only: 1000 surface points, not the 1800 points.
+  // sigma_h uses first returns only: 1000 surface points, not the 1800 points; vegetated, so
+  // sigma_h is that of the canopy surface (highest first return per 1 m cell).
   EXPECT_EQ(forest.surfacePoints, 1000u);
+  EXPECT_TRUE(forest.canopySurface);
+  EXPECT_GT(forest.sigmaH, 0.3);
 
   const RegionStats& field = r.stats[1];
   EXPECT_EQ(field.multiReturnShare, 0.0);
@@ -416,6 +451,7 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   last.surface = SurfacePoints::Last;
   const RoughnessResult rl = estimateRoughness(s.cloud, &s.dtm, last);
   EXPECT_EQ(rl.stats[0].surfacePoints, 1000u);
+  EXPECT_FALSE(rl.stats[0].canopySurface);
   EXPECT_LT(rl.stats[0].sigmaH, 0.01);
 }
 

@@ -7,10 +7,13 @@
 #include <vector>
 
 #include "lisar/core/crs.hpp"
+#include "lisar/core/raster.hpp"
 
 namespace lisar::roughness {
 
-enum class RegionKind { Grid, Polygons, Classes };
+// Labels: a raster of integer region ids (e.g. a land-use classification, `lisar synth`'s
+// truth/regions.tif); cells <= 0 or nodata belong to no region.
+enum class RegionKind { Grid, Polygons, Classes, Labels };
 
 // One polygon: rings[0] is the outer ring, the others are holes; rings are not closed (the last
 // vertex is not a repeat of the first). Coordinates in the cloud's native CRS units.
@@ -26,7 +29,8 @@ struct Region {
   int lasClass = -1;               // class regions
 };
 
-// What --regions says: "grid:SIZE" (metres), "classes", or a vector file path.
+// What --regions says: "grid:SIZE" (metres), "classes", a vector file path, or a raster file of
+// region ids (a file GDAL opens as a raster: kind Labels).
 struct RegionSpec {
   RegionKind kind = RegionKind::Grid;
   double gridSizeM = 10.0;
@@ -45,6 +49,10 @@ struct RegionSpec {
 std::vector<Region> readPolygonRegions(const std::filesystem::path& file, const Crs& targetCrs,
                                        const std::string& idField = "",
                                        const std::string& layer = "");
+
+// Reads a label raster (band 1) as int32 region ids, -1 for cells <= 0, nodata or non-integer.
+// A raster CRS different from targetCrs is an error (the labels are not resampled).
+Raster<std::int32_t> readLabelRaster(const std::filesystem::path& file, const Crs& targetCrs);
 
 // Writes polygon regions (fields "id" and "name") as a vector file whose driver follows the
 // extension: .geojson/.json GeoJSON, .gpkg GeoPackage, .shp ESRI Shapefile; crsWkt may be "".
