@@ -3,6 +3,8 @@
 // the triangle count and the image size. Goal (issue 7): 550k triangles at 2048 x 2048 in <= 1 s
 // on a 2-core CPU through llvmpipe.
 //   bench_render [--quick] [--runs N] [--device I]
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -57,7 +59,16 @@ struct Row {
   std::size_t triangles;
   int size, k;
   RenderStats stats;
+  double cpuS = 0;
 };
+
+// CPU seconds of the whole process (all threads: llvmpipe rasterises on several).
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -79,26 +90,31 @@ Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int r
   sensor.cols = size;
   sensor.azimuth0M = 0.5;
   sensor.range0M = 0.5 - 20 * std::cos(theta);  // leaves room for the layover of 40 m towers
-  std::vector<double> up, render, read, scatter, total;
+  std::vector<double> prep, count, up, render, read, scatter, total, cpu;
   Row row{mesh.faces.size(), size, k, {}};
   for (int r = 0; r < runs; ++r) {
     RenderStats s;
+    const double c0 = cpuSeconds();
     renderer.render(mesh, sensor, &s);
+    cpu.push_back(cpuSeconds() - c0);
+    prep.push_back(s.prepareS), count.push_back(s.countS);
     up.push_back(s.uploadS), render.push_back(s.renderS), read.push_back(s.readbackS);
     scatter.push_back(s.scatterS), total.push_back(s.totalS);
     row.stats = s;
   }
+  row.stats.prepareS = median(prep), row.stats.countS = median(count);
   row.stats.uploadS = median(up), row.stats.renderS = median(render);
   row.stats.readbackS = median(read), row.stats.scatterS = median(scatter);
   row.stats.totalS = median(total);
+  row.cpuS = median(cpu);
   return row;
 }
 
 void print(const Row& r, double baseline) {
-  std::printf("%10zu %5d x %-5d %2d %9lld %8.3f %8.3f %8.3f %8.3f %8.3f %7.2f\n", r.triangles,
-              r.size, r.size, r.k, r.stats.viewCols * r.stats.viewRows, r.stats.uploadS,
-              r.stats.renderS, r.stats.readbackS, r.stats.scatterS, r.stats.totalS,
-              r.stats.totalS / baseline);
+  std::printf("%10zu %5d x %-5d %2d %9lld %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %7.2f %8.3f\n",
+              r.triangles, r.size, r.size, r.k, r.stats.viewCols * r.stats.viewRows,
+              r.stats.prepareS, r.stats.countS, r.stats.uploadS, r.stats.renderS, r.stats.readbackS,
+              r.stats.scatterS, r.stats.totalS, r.stats.totalS / baseline, r.cpuS);
   std::fflush(stdout);
 }
 
@@ -125,8 +141,10 @@ int main(int argc, char** argv) {
       "renderer: %s\nmedian of %d runs; seconds; ratio = total / total of the reference "
       "(550k triangles, 2048 x 2048, k = 1)\n",
       renderer->description().c_str(), runs);
-  std::printf("%10s %13s %2s %9s %8s %8s %8s %8s %8s %7s\n", "triangles", "image", "k", "samples",
-              "upload", "render", "readback", "scatter", "total", "ratio");
+  std::printf("cpu = process CPU seconds of one render (all threads)\n");
+  std::printf("%10s %13s %2s %9s %8s %8s %8s %8s %8s %8s %8s %7s %8s\n", "triangles", "image", "k",
+              "samples", "prepare", "count", "upload", "render", "readback", "scatter", "total",
+              "ratio", "cpu");
   const Row reference = measure(*renderer, 550000, 2048, 1, runs);
   const double base = reference.stats.totalS;
   print(reference, base);

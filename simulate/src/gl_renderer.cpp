@@ -50,17 +50,10 @@ in float depthM;
 uniform uint idBase;
 uniform int peel;
 uniform float peelEpsilon;
-uniform int countPass;
-uniform uint countOffset;
 layout(binding = 0) uniform sampler2D visibleDepth;
-layout(std430, binding = 1) buffer SampleCounts { uint sampleCounts[]; };
 layout(location = 0) out uint faceId;
 layout(location = 1) out float depthOut;
 void main() {
-  if (countPass == 1) {  // samples per triangle, occlusion ignored
-    atomicAdd(sampleCounts[countOffset + uint(gl_PrimitiveID)], 1u);
-    discard;
-  }
   if (peel == 1) {
     float visible = texelFetch(visibleDepth, ivec2(gl_FragCoord.xy), 0).r;
     if (depthM <= visible + peelEpsilon) discard;
@@ -325,6 +318,43 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
   return scene;
 }
 
+// Sample centres of the sensor view inside a triangle (occlusion ignored), counted on the CPU
+// by rows: half-open spans [left, right) in azimuth and [bottom, top) in elevation, so
+// triangles sharing an edge never count a sample twice. It matches the rasteriser's count up
+// to samples exactly on an edge, and divides each triangle's power among its samples.
+std::uint32_t countSamples(const PreparedScene& scene, const std::array<std::uint32_t, 3>& face,
+                           const SarGeometry& g, const View& view, bool mirrored) {
+  double x[3], y[3];
+  for (int k = 0; k < 3; ++k) {
+    const std::uint32_t v = face[k];
+    Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1], scene.vertices[3 * v + 2]};
+    if (mirrored) p[2] = 2 * scene.groundZRel - p[2];
+    x[k] = (g.azimuth(p) - view.xLo) / view.dx - 0.5;  // sample i sits at x = i
+    y[k] = (g.elevation(p) - view.yLo) / view.dy - 0.5;
+  }
+  const double yLo = std::min({y[0], y[1], y[2]}), yHi = std::max({y[0], y[1], y[2]});
+  const double jStart = std::max(0.0, std::ceil(yLo));
+  const double jEnd = std::min(double(view.rows), std::ceil(yHi));  // exclusive
+  std::uint64_t count = 0;
+  for (double j = jStart; j < jEnd; ++j) {
+    double left = INFINITY, right = -INFINITY;
+    for (int e = 0; e < 3; ++e) {
+      const int a = e, b = (e + 1) % 3;
+      const double ya = y[a], yb = y[b];
+      if ((ya <= j && j < yb) || (yb <= j && j < ya)) {
+        const double t = (j - ya) / (yb - ya);
+        const double xe = x[a] + t * (x[b] - x[a]);
+        left = std::min(left, xe), right = std::max(right, xe);
+      }
+    }
+    if (!(right > left)) continue;
+    const double iStart = std::max(0.0, std::ceil(left));
+    const double iEnd = std::min(double(view.cols), std::ceil(right));
+    if (iEnd > iStart) count += static_cast<std::uint64_t>(iEnd - iStart);
+  }
+  return static_cast<std::uint32_t>(std::min<std::uint64_t>(count, 0xFFFFFFFFu));
+}
+
 // Per-cell accumulators of the scatter.
 struct Accumulators {
   std::vector<double> single, doubles, dominant;
@@ -362,7 +392,9 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   view.dy = slantSpacing / (k * std::max(tanT, cotT));
   view.dy = std::max(view.dy, slantSpacing * cotT / (16.0 * k));
 
+  const auto p0 = Clock::now();
   PreparedScene scene = prepare(mesh, sensor, g, view, da * dr, dr);
+  stats.prepareS = seconds(p0, Clock::now());
   stats.degenerate = scene.degenerate;
   stats.groundFaces = scene.ground;
   const Vec3& o = scene.origin;
@@ -426,8 +458,10 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   stats.viewRows = view.rows;
 
   SarImage image;
+  const auto a0 = Clock::now();
   image.allocate(grid);
   Accumulators acc(grid.cells());
+  stats.prepareS += seconds(a0, Clock::now());
 
   const auto& gl = context_.gl();
   context_.makeCurrent();
@@ -438,10 +472,10 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   // Upload.
   auto t0 = Clock::now();
   ensureTargets(targetW, targetH);
-  GLuint vao = 0, buffers[5] = {0, 0, 0, 0, 0};
+  GLuint vao = 0, buffers[4] = {0, 0, 0, 0};
   gl.GenVertexArrays(1, &vao);
   gl.BindVertexArray(vao);
-  gl.GenBuffers(5, buffers);
+  gl.GenBuffers(4, buffers);
   gl.BindBuffer(GL_ARRAY_BUFFER, buffers[0]);
   gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(scene.vertices.size() * sizeof(float)),
                 scene.vertices.data(), GL_STATIC_DRAW);
@@ -467,8 +501,6 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   const GLint uIdBase = gl.GetUniformLocation(program_, "idBase");
   const GLint uPeel = gl.GetUniformLocation(program_, "peel");
   const GLint uPeelEps = gl.GetUniformLocation(program_, "peelEpsilon");
-  const GLint uCountPass = gl.GetUniformLocation(program_, "countPass");
-  const GLint uCountOffset = gl.GetUniformLocation(program_, "countOffset");
   gl.Uniform3f(uAway, float(-g.u[0]), float(-g.u[1]), float(-g.u[2]));
   gl.Uniform1f(uMirrorZ2, float(2 * scene.groundZRel));
   gl.Uniform1f(uPeelEps, float(1e-3 + 1e-5 * (view.dHi - view.dLo)));
@@ -503,34 +535,11 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                     nDouble = mirror ? scene.doubleFace.size() : 0;
   {
     const auto c0 = Clock::now();
-    std::vector<std::uint32_t> counts(nVisible + nDouble + 1, 0);
-    gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, buffers[4]);
-    gl.BufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(counts.size() * sizeof(std::uint32_t)),
-                  counts.data(), GL_DYNAMIC_COPY);
-    gl.BindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, buffers[4]);
-    gl.Disable(GL_DEPTH_TEST);
-    gl.Uniform1i(uCountPass, 1);
-    gl.Uniform1i(uPeel, 0);
-    gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[0]);
-    forEachTile([&](long long, long long, int, int, double) {
-      gl.Uniform1i(uMirrored, 0);
-      gl.Uniform1ui(uCountOffset, 0);
-      gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[1]);
-      if (nVisible)
-        gl.DrawElements(GL_TRIANGLES, GLsizei(scene.visibleIdx.size()), GL_UNSIGNED_INT, nullptr);
-      if (nDouble) {
-        gl.Uniform1i(uMirrored, 1);
-        gl.Uniform1ui(uCountOffset, GLuint(nVisible));
-        gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[3]);
-        gl.DrawElements(GL_TRIANGLES, GLsizei(scene.doubleIdx.size()), GL_UNSIGNED_INT, nullptr);
-      }
-    });
-    gl.MemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
-    gl.GetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0,
-                        GLsizeiptr(counts.size() * sizeof(std::uint32_t)), counts.data());
-    checkGl("sample-count pass");
-    gl.Uniform1i(uCountPass, 0);
-    gl.Enable(GL_DEPTH_TEST);
+    std::vector<std::uint32_t> counts(nVisible + nDouble, 0);
+    for (std::size_t i = 0; i < nVisible; ++i)
+      counts[i] = countSamples(scene, mesh.faces[scene.visibleFace[i]], g, view, false);
+    for (std::size_t i = 0; i < nDouble; ++i)
+      counts[nVisible + i] = countSamples(scene, mesh.faces[scene.doubleFace[i]], g, view, true);
     // The rasterised count divides a triangle's power among its samples, except where an
     // explicit grid crops the triangle in azimuth: the view then lacks some of its samples, and
     // the expected count (seen area / sample area) is used.
@@ -556,7 +565,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       if (n == 0) stats.energyUnsampled += scene.doublePower[face] * da * dr;
       scene.doublePower[face] = n > 0 ? float(scene.doublePower[face] / n) : 0.f;
     }
-    stats.renderS += seconds(c0, Clock::now());
+    stats.countS = seconds(c0, Clock::now());
   }
 
   std::vector<std::uint32_t> ids(std::size_t(targetW) * targetH);
@@ -710,10 +719,11 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     }
   });
   gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
-  gl.DeleteBuffers(5, buffers);
+  gl.DeleteBuffers(4, buffers);
   gl.DeleteVertexArrays(1, &vao);
 
   // Layers.
+  const auto l0 = Clock::now();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (std::size_t c = 0; c < grid.cells(); ++c) {
     image.single[c] = static_cast<float>(acc.single[c]);
@@ -727,6 +737,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     image.height[c] = n ? static_cast<float>(o[2] + acc.height[c] / double(n)) : nan;
     image.count[c] = static_cast<float>(n + acc.countDouble[c]);
   }
+  stats.scatterS += seconds(l0, Clock::now());
   stats.totalS = seconds(start, Clock::now());
   if (statsOut) *statsOut = stats;
   return image;

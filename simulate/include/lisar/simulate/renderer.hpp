@@ -49,7 +49,7 @@ struct RenderStats {
   double energyOutsideGrid =
       0;  // power (x cell area) in the grid's azimuth lines beyond its range ends
   double energyUnsampled = 0;  // power (x cell area) of triangles too small to catch a sample
-  double uploadS = 0, renderS = 0, readbackS = 0, scatterS = 0, postS = 0, totalS = 0;
+  double prepareS = 0, countS = 0, uploadS = 0, renderS = 0, readbackS = 0, scatterS = 0, postS = 0, totalS = 0;
   nlohmann::json toJson() const;
 };
 
