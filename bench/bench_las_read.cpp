@@ -10,6 +10,7 @@
 // References: LAStools ~8.5 M points/s, PDAL ~2.6 M points/s (PDAL issue 726); goal >= 20 M/s.
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -77,23 +78,32 @@ void generate(const std::string& path, std::uint64_t points) {
     out.write(bytes.data() + offset, static_cast<std::streamsize>(bytes.size() - offset));
 }
 
+double cpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + t.tv_nsec * 1e-9;
+}
+
 struct Row {
   std::string name;
-  double medianSeconds = 0, peakMiB = 0;
+  double medianSeconds = 0, medianCpuSeconds = 0, peakMiB = 0;
 };
 
 Row measure(const std::string& name, const std::function<void()>& run) {
-  std::vector<double> seconds;
+  std::vector<double> seconds, cpu;
   double peak = 0;
   for (int r = 0; r < 3; ++r) {
     resetPeakRss();
     const auto t0 = Clock::now();
+    const double c0 = cpuSeconds();
     run();
+    cpu.push_back(cpuSeconds() - c0);
     seconds.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
     peak = std::max(peak, peakRssMiB());
   }
   std::sort(seconds.begin(), seconds.end());
-  return {name, seconds[1], peak};
+  std::sort(cpu.begin(), cpu.end());
+  return {name, seconds[1], cpu[1], peak};
 }
 
 }  // namespace
@@ -133,11 +143,15 @@ int main(int argc, char** argv) {
 
   std::printf("\nLAS read, %llu points of %d bytes (point format %d), one thread\n",
               static_cast<unsigned long long>(n), header.pointRecordLength, header.pointFormat);
-  std::printf("%-42s %12s %14s %10s %14s\n", "variant", "median s", "M points/s", "vs raw",
-              "peak RSS MiB");
+  // Wall time and CPU time (user + system of this process): on a shared machine the CPU time
+  // is what one core costs; on an idle machine the two agree.
+  std::printf("%-40s %9s %11s %9s %11s %8s %13s\n", "variant", "wall s", "M pts/s", "cpu s",
+              "M pts/cpu-s", "vs raw", "peak RSS MiB");
   for (const auto& r : rows)
-    std::printf("%-42s %12.3f %14.1f %10.2f %14.0f\n", r.name.c_str(), r.medianSeconds,
-                n / r.medianSeconds / 1e6, rows[0].medianSeconds / r.medianSeconds, r.peakMiB);
+    std::printf("%-40s %9.3f %11.1f %9.3f %11.1f %8.2f %13.0f\n", r.name.c_str(),
+                r.medianSeconds, n / r.medianSeconds / 1e6, r.medianCpuSeconds,
+                n / r.medianCpuSeconds / 1e6, rows[0].medianSeconds / r.medianSeconds,
+                r.peakMiB);
   std::remove(path.c_str());
   return 0;
 }
