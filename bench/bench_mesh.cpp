@@ -33,13 +33,14 @@ Row run(const lisar::RasterF& dsm, double m, bool removal, int repeats) {
     const std::clock_t cpuStart = std::clock();
     tin = lisar::greedyTin(dsm.values.data(), dsm.cols, dsm.rows, options);
     cpu.push_back(double(std::clock() - cpuStart) / CLOCKS_PER_SEC);
-    times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    times.push_back(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   std::sort(times.begin(), times.end());
   std::sort(cpu.begin(), cpu.end());
   const auto error = lisar::measureTinError(tin, dsm.values.data());
-  return {tin.triangles.size(), tin.points.size(), error.maxError, error.rmsError,
-          times[times.size() / 2], cpu[cpu.size() / 2]};
+  return {tin.triangles.size(), tin.points.size(),       error.maxError,
+          error.rmsError,       times[times.size() / 2], cpu[cpu.size() / 2]};
 }
 
 }  // namespace

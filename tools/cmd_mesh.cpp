@@ -129,7 +129,8 @@ lisar::tools::Action setup(CLI::App& sub) {
       std::printf("mesh: the triangle budget stopped refinement at max error %.4f m (> %.4f)\n",
                   report.errorReached, o->maxError);
     if (o->walls) std::printf("mesh: %zu wall triangles\n", report.wallTriangles);
-    if (report.cutTriangles) std::printf("mesh: %zu triangles over nodata left out\n", report.cutTriangles);
+    if (report.cutTriangles)
+      std::printf("mesh: %zu triangles over nodata left out\n", report.cutTriangles);
     return 0;
   };
 }

@@ -35,8 +35,8 @@ class Reader {
       : path_(std::move(path)), mesh_(mesh), report_(report) {}
 
   [[noreturn]] void fail(const std::string& what) const {
-    throw Error(concat(path_.string(), ": ", object_.empty() ? "" : "CityObject '" + object_ + "': ",
-                       what));
+    throw Error(concat(path_.string(), ": ",
+                       object_.empty() ? "" : "CityObject '" + object_ + "': ", what));
   }
 
   void setObject(const std::string& id) { object_ = id; }
@@ -154,7 +154,8 @@ class Reader {
     if (!surfaces.is_array() || i < 0 || std::size_t(i) >= surfaces.size())
       fail(concat("semantics value ", i, " out of range (", surfaces.size(), " surfaces)"));
     const json& s = surfaces[std::size_t(i)];
-    const std::string type = s.contains("type") && s["type"].is_string() ? s["type"].get<std::string>() : "";
+    const std::string type =
+        s.contains("type") && s["type"].is_string() ? s["type"].get<std::string>() : "";
     if (type == "RoofSurface") return kCityRoof;
     if (type == "WallSurface") return kCityWall;
     if (type == "GroundSurface") return kCityGround;
@@ -178,7 +179,8 @@ class Reader {
     if (!g.contains("boundaries")) fail("geometry without boundaries");
     const json& b = g["boundaries"];
     const json* semantics = g.contains("semantics") ? &g["semantics"] : nullptr;
-    const json* values = semantics && semantics->contains("values") ? &(*semantics)["values"] : nullptr;
+    const json* values =
+        semantics && semantics->contains("values") ? &(*semantics)["values"] : nullptr;
     if (type == "MultiSurface" || type == "CompositeSurface") {
       addSurfaces(b, semantics, values);
     } else if (type == "Solid") {

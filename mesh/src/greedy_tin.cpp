@@ -339,7 +339,8 @@ class Triangulator {
     for (int by = 0; by < brows_; ++by)
       for (int bx = 0; bx < bcols_; ++bx) {
         const int x0 = bx * kBlock, y0 = by * kBlock;
-        const int x1 = std::min(cols_ - 1, x0 + kBlock - 1), y1 = std::min(rows_ - 1, y0 + kBlock - 1);
+        const int x1 = std::min(cols_ - 1, x0 + kBlock - 1),
+                  y1 = std::min(rows_ - 1, y0 + kBlock - 1);
         const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
         double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, syy = 0, sxy = 0, sxz = 0, syz = 0;
         for (int y = y0; y <= y1; ++y)
@@ -356,16 +357,19 @@ class Triangulator {
           continue;
         }
         // Normal equations [n sx sy; sx sxx sxy; sy sxy syy] (q0 qx qy) = (sz sxz syz).
-        const double det = n * (sxx * syy - sxy * sxy) - sx * (sx * syy - sxy * sy) +
-                           sy * (sx * sxy - sxx * sy);
+        const double det =
+            n * (sxx * syy - sxy * sxy) - sx * (sx * syy - sxy * sy) + sy * (sx * sxy - sxx * sy);
         double q0 = sz / n, qx = 0, qy = 0;
         if (n >= 3 && std::fabs(det) > 1e-9 * n * n * n) {
           q0 = (sz * (sxx * syy - sxy * sxy) - sx * (sxz * syy - sxy * syz) +
-                sy * (sxz * sxy - sxx * syz)) / det;
+                sy * (sxz * sxy - sxx * syz)) /
+               det;
           qx = (n * (sxz * syy - sxy * syz) - sz * (sx * syy - sxy * sy) +
-                sy * (sx * syz - sxz * sy)) / det;
+                sy * (sx * syz - sxz * sy)) /
+               det;
           qy = (n * (sxx * syz - sxz * sxy) - sx * (sx * syz - sxz * sy) +
-                sz * (sx * sxy - sxx * sy)) / det;
+                sz * (sx * sxy - sxx * sy)) /
+               det;
         }
         fit.q0 = float(q0), fit.qx = float(qx), fit.qy = float(qy);
         double r = 0;
@@ -418,7 +422,8 @@ class Triangulator {
         const BlockFit& fit = blocks_[std::size_t(by) * bcols_ + bx];
         if (fit.r < 0) continue;
         const int bx0 = bx * kBlock, by0 = by * kBlock;
-        const int bx1 = std::min(cols_ - 1, bx0 + kBlock - 1), by1 = std::min(rows_ - 1, by0 + kBlock - 1);
+        const int bx1 = std::min(cols_ - 1, bx0 + kBlock - 1),
+                  by1 = std::min(rows_ - 1, by0 + kBlock - 1);
         const double cx = 0.5 * (bx0 + bx1), cy = 0.5 * (by0 + by1);
         const double dc = plane.z0 + plane.dzdx * (cx - a.x) + plane.dzdy * (cy - a.y) - fit.q0;
         const double bound = std::fabs(dc) + std::fabs(plane.dzdx - fit.qx) * 0.5 * (bx1 - bx0) +
@@ -437,7 +442,8 @@ class Triangulator {
       std::pop_heap(cands_.begin(), cands_.end());
       cands_.pop_back();
       const int x0 = cand.bx * kBlock, x1 = x0 + kBlock - 1;
-      const int y0 = std::max(ymin, cand.by * kBlock), y1 = std::min(ymax, cand.by * kBlock + kBlock - 1);
+      const int y0 = std::max(ymin, cand.by * kBlock),
+                y1 = std::min(ymax, cand.by * kBlock + kBlock - 1);
       for (int y = y0; y <= y1; ++y) {
         const std::size_t i = std::size_t(y - ymin);
         const int lo = std::max(spanLo_[i], x0), hi = std::min(spanHi_[i], x1);
@@ -657,8 +663,8 @@ class Triangulator {
 // Douglas-Peucker style 1-D greedy on a border profile: indices kept so that linear
 // interpolation between them is within target at every valid sample. Deterministic for a given
 // profile, so two tiles sharing a border agree.
-void borderSeeds(const std::vector<double>& profile, double target, std::size_t lo,
-                 std::size_t hi, std::vector<std::size_t>& out) {
+void borderSeeds(const std::vector<double>& profile, double target, std::size_t lo, std::size_t hi,
+                 std::vector<std::size_t>& out) {
   if (hi <= lo + 1) return;
   double best = target;
   std::size_t bestIndex = 0;
@@ -838,9 +844,9 @@ TinErrorReport measureTinError(const PixelTin& tin, const float* heights) {
       for (int q = p0; q < p1 + (s + 2 == line.size() ? 1 : 0); ++q) {
         if (q >= n) break;
         const double z = z0 + (z1 - z0) * double(q - p0) / double(p1 - p0);
-        visit(column ? std::size_t(q) * cols + (tin.cols - 1)
-                     : std::size_t(tin.rows - 1) * cols + q,
-              z);
+        visit(
+            column ? std::size_t(q) * cols + (tin.cols - 1) : std::size_t(tin.rows - 1) * cols + q,
+            z);
       }
     }
   };

@@ -55,8 +55,8 @@ void writeObj(const std::filesystem::path& path, const TriangleMesh& mesh) {
     const double r = 0.5 + 0.4 * std::cos(6.283185307179586 * hue);
     const double g = 0.5 + 0.4 * std::cos(6.283185307179586 * (hue - 1.0 / 3));
     const double b = 0.5 + 0.4 * std::cos(6.283185307179586 * (hue - 2.0 / 3));
-    std::snprintf(line, sizeof line, "newmtl material_%d\nKd %.4f %.4f %.4f\nKa 0 0 0\nd 1\n\n",
-                  id, r, g, b);
+    std::snprintf(line, sizeof line, "newmtl material_%d\nKd %.4f %.4f %.4f\nKa 0 0 0\nd 1\n\n", id,
+                  r, g, b);
     mtl += line;
   }
   writeFileAtomic(mtlPath, mtl);

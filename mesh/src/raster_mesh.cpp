@@ -15,7 +15,9 @@ namespace {
 // Heights with every nodata value as NaN (the TIN treats NaN as "no constraint"). Copies the
 // raster only when some value needs replacing (a 16k x 16k raster is 1 GiB).
 const std::vector<float>& heightsWithNan(const RasterF& raster, std::vector<float>& copy) {
-  auto needsNan = [&](float v) { return !std::isnan(v) && (raster.isNodata(v) || !std::isfinite(v)); };
+  auto needsNan = [&](float v) {
+    return !std::isnan(v) && (raster.isNodata(v) || !std::isfinite(v));
+  };
   if (std::none_of(raster.values.begin(), raster.values.end(), needsNan)) return raster.values;
   copy = raster.values;
   for (float& v : copy)
@@ -26,7 +28,8 @@ const std::vector<float>& heightsWithNan(const RasterF& raster, std::vector<floa
 std::int32_t materialAt(const RasterMeshOptions& options, double x, double y) {
   if (!options.classes) return options.material;
   const RasterF& c = *options.classes;
-  const int col = int(std::floor(c.transform.colOf(x))), row = int(std::floor(c.transform.rowOf(y)));
+  const int col = int(std::floor(c.transform.colOf(x))),
+            row = int(std::floor(c.transform.rowOf(y)));
   if (!c.inside(col, row)) return options.material;
   const float v = c.at(col, row);
   if (c.isNodata(v) || !std::isfinite(v)) return options.material;
@@ -98,9 +101,9 @@ TriangleMesh meshFromRaster(const RasterF& raster, const RasterMeshOptions& opti
     const int rows = tiled ? std::min(options.tileSize, raster.rows - r0) : raster.rows;
     RasterMeshOptions tileOptions = options;
     if (tiled && options.tin.maxTriangles)
-      tileOptions.tin.maxTriangles = std::max<std::size_t>(
-          2, std::size_t(double(options.tin.maxTriangles) * double(cols) * rows /
-                         (double(raster.cols) * raster.rows)));
+      tileOptions.tin.maxTriangles =
+          std::max<std::size_t>(2, std::size_t(double(options.tin.maxTriangles) * double(cols) *
+                                               rows / (double(raster.cols) * raster.rows)));
     const TileResult tile = meshWindow(h, raster.cols, c0, r0, cols, rows, tileOptions, tiled);
     rep.maxError = std::max(rep.maxError, tile.error.maxError);
     sumSq += tile.error.rmsError * tile.error.rmsError * double(tile.error.samples);
@@ -110,7 +113,8 @@ TriangleMesh meshFromRaster(const RasterF& raster, const RasterMeshOptions& opti
     std::vector<std::uint32_t> local(tile.tin.points.size());
     for (std::size_t i = 0; i < tile.tin.points.size(); ++i) {
       const int col = tile.tin.points[i][0] + c0, row = tile.tin.points[i][1] + r0;
-      const std::uint64_t key = std::uint64_t(row) * std::uint64_t(raster.cols) + std::uint64_t(col);
+      const std::uint64_t key =
+          std::uint64_t(row) * std::uint64_t(raster.cols) + std::uint64_t(col);
       auto [it, inserted] = vertexOf.try_emplace(key, std::uint32_t(mesh.vertices.size()));
       if (inserted)
         mesh.vertices.push_back({gt.worldX(col + 0.5, row + 0.5), gt.worldY(col + 0.5, row + 0.5),
@@ -188,7 +192,8 @@ std::size_t makeWalls(TriangleMesh& mesh, const WallOptions& options) {
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = mesh.faces[f][k], b = mesh.faces[f][(k + 1) % 3];
       const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
-      auto [it, inserted] = edges.try_emplace(key, std::array<std::int64_t, 2>{std::int64_t(f), -1});
+      auto [it, inserted] =
+          edges.try_emplace(key, std::array<std::int64_t, 2>{std::int64_t(f), -1});
       if (!inserted) it->second[1] = std::int64_t(f);
     }
   std::vector<std::array<std::uint32_t, 3>> walls;
@@ -201,8 +206,8 @@ std::size_t makeWalls(TriangleMesh& mesh, const WallOptions& options) {
     const std::uint32_t p1 = version(f1, p), q1 = version(f1, q);
     if (p0 == p1 && q0 == q1) continue;
     // Side "hi" keeps the higher versions; the wall faces the other side.
-    const bool zeroHigher = mesh.vertices[p0][2] + mesh.vertices[q0][2] >
-                            mesh.vertices[p1][2] + mesh.vertices[q1][2];
+    const bool zeroHigher =
+        mesh.vertices[p0][2] + mesh.vertices[q0][2] > mesh.vertices[p1][2] + mesh.vertices[q1][2];
     const std::uint32_t ph = zeroHigher ? p0 : p1, qh = zeroHigher ? q0 : q1;
     const std::uint32_t pl = zeroHigher ? p1 : p0, ql = zeroHigher ? q1 : q0;
     const std::size_t lowFace = zeroHigher ? f1 : f0;

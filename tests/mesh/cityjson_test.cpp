@@ -1,5 +1,7 @@
 // CityJSON import: closed-form solids with semantics, holes, the transform block, LoD choice,
 // broken input, and the real files in $LISAR_DATA/cityjson.
+#include "lisar/mesh/cityjson.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 #include <map>
 
 #include "lisar/core/error.hpp"
-#include "lisar/mesh/cityjson.hpp"
 #include "test_support.hpp"
 
 namespace lisar {
@@ -129,7 +130,8 @@ TEST(CityJson, BrokenInputIsAnErrorNamingTheObject) {
   badSemantics.replace(badSemantics.find("[[0, 1, 2, 2, 2, 2]]"), 20, "[[0, 1, 2, 2, 2, 7]]");
   writeText(dir / "sem.json", badSemantics);
   EXPECT_THROW(readCityJson(dir / "sem.json"), Error);
-  writeText(dir / "v3.json", R"({"type": "CityJSON", "version": "3.0", "CityObjects": {}, "vertices": []})");
+  writeText(dir / "v3.json",
+            R"({"type": "CityJSON", "version": "3.0", "CityObjects": {}, "vertices": []})");
   EXPECT_THROW(readCityJson(dir / "v3.json"), Error);
   writeText(dir / "notjson.json", "{ nope");
   EXPECT_THROW(readCityJson(dir / "notjson.json"), Error);

@@ -1,5 +1,7 @@
 // Greedy-insertion TIN: exact shapes, true error against an independent brute-force
 // interpolation, nodata, budget, vertex removal and the extremes.
+#include "lisar/mesh/greedy_tin.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +10,6 @@
 #include <set>
 
 #include "lisar/core/error.hpp"
-#include "lisar/mesh/greedy_tin.hpp"
 #include "lisar/mesh/synthetic_city.hpp"
 #include "test_support.hpp"
 

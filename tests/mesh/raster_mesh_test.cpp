@@ -1,5 +1,7 @@
 // Raster -> mesh stage: georeferenced vertices, orientation, tiles without cracks, walls,
 // holes, materials, OBJ output and the CLI.
+#include "lisar/mesh/raster_mesh.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,7 +13,6 @@
 #include "lisar/core/error.hpp"
 #include "lisar/mesh/obj_io.hpp"
 #include "lisar/mesh/ply_io.hpp"
-#include "lisar/mesh/raster_mesh.hpp"
 #include "lisar/mesh/synthetic_city.hpp"
 #include "test_support.hpp"
 
@@ -162,7 +163,8 @@ TEST(RasterMesh, WithoutWallsTheBoxHasSteepFacets) {
   for (std::size_t f = 0; f < m.faces.size(); ++f) {
     const auto n = normalOf(m, f);
     ASSERT_GT(n[2], 0);
-    if (std::hypot(n[0], n[1]) > n[2]) steepArea += std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) / 2;
+    if (std::hypot(n[0], n[1]) > n[2])
+      steepArea += std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) / 2;
   }
   // The steep band is one sample wide around the roof: about (perimeter 40 m) x 10 m.
   EXPECT_GT(steepArea, 360.0);
@@ -226,7 +228,8 @@ TEST(RasterMesh, TooSmallRasterAndBadTileSizeAreErrors) {
 TEST(ObjIo, WritesVerticesFacesAndMaterials) {
   test::TempDir dir;
   TriangleMesh m;
-  m.vertices = {{500000.125, 5400000.5, 1.0}, {500001.0, 5400000.5, 2.0}, {500000.125, 5400001.5, 3.0}};
+  m.vertices = {
+      {500000.125, 5400000.5, 1.0}, {500001.0, 5400000.5, 2.0}, {500000.125, 5400001.5, 3.0}};
   m.faces = {{0, 1, 2}, {0, 2, 1}};
   m.material = {4, 2};
   writeObj(dir / "m.obj", m);
@@ -269,8 +272,8 @@ TEST(MeshCli, MeshesAGeoTiffToPlyAndObj) {
   res = test::runLisar("mesh " + (dir / "dsm.tif").string() + " -o " + (dir / "m.stl").string());
   EXPECT_EQ(res.exitCode, 1);
   EXPECT_NE(res.err.find("output must end in .ply or .obj"), std::string::npos) << res.err;
-  res = test::runLisar("mesh " + (dir / "dsm.tif").string() + " -o " +
-                       (dir / "x.ply").string() + " --bogus");
+  res = test::runLisar("mesh " + (dir / "dsm.tif").string() + " -o " + (dir / "x.ply").string() +
+                       " --bogus");
   EXPECT_NE(res.exitCode, 0);
   EXPECT_FALSE(std::filesystem::exists(dir / "x.ply"));
 }
@@ -302,7 +305,7 @@ TEST(MeshCli, MeshesAPointCloudThroughItsFirstReturnDsm) {
   const TriangleMesh m = readPly(dir / "dsm.ply");
   EXPECT_GT(m.faces.size(), 2u);
   EXPECT_NE(m.crsWkt.find("26910"), std::string::npos);  // NAD83 / UTM 10N from the GeoKeys
-  for (const auto& v : m.vertices) {  // UTM 10N metres, Eugene, Oregon
+  for (const auto& v : m.vertices) {                     // UTM 10N metres, Eugene, Oregon
     ASSERT_GT(v[0], 400000);
     ASSERT_LT(v[0], 700000);
     ASSERT_GT(v[1], 4800000);

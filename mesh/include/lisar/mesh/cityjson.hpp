@@ -31,8 +31,8 @@ struct CityJsonOptions {
 
 struct CityJsonReport {
   std::string version;
-  std::size_t objects = 0;           // CityObjects with geometry used
-  std::size_t skippedObjects = 0;    // without a usable geometry (or without the chosen LoD)
+  std::size_t objects = 0;         // CityObjects with geometry used
+  std::size_t skippedObjects = 0;  // without a usable geometry (or without the chosen LoD)
   std::size_t polygons = 0;
   std::size_t degeneratePolygons = 0;  // zero-area polygons left out
 };

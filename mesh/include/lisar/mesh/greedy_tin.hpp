@@ -52,9 +52,9 @@ PixelTin greedyTin(const float* heights, int cols, int rows, const GreedyTinOpti
 struct TinErrorReport {
   double maxError = 0;
   double rmsError = 0;
-  std::size_t samples = 0;    // valid samples measured
-  std::size_t covered = 0;    // samples (valid or not) covered by exactly one triangle
-  std::size_t worstIndex = 0; // row*cols + col of the worst sample
+  std::size_t samples = 0;     // valid samples measured
+  std::size_t covered = 0;     // samples (valid or not) covered by exactly one triangle
+  std::size_t worstIndex = 0;  // row*cols + col of the worst sample
 };
 TinErrorReport measureTinError(const PixelTin& tin, const float* heights);
 

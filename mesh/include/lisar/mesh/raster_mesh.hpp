@@ -30,11 +30,11 @@ struct WallOptions {
 };
 
 struct RasterMeshOptions {
-  GreedyTinOptions tin;                 // maxError 1 m, no budget, vertex removal on
+  GreedyTinOptions tin;  // maxError 1 m, no budget, vertex removal on
   Holes holes = Holes::Bridge;
   bool walls = false;
   WallOptions wall;
-  std::int32_t material = 0;            // constant material id when no class raster is given
+  std::int32_t material = 0;               // constant material id when no class raster is given
   const Raster<float>* classes = nullptr;  // material id = class at the face centroid (nearest)
   int tileSize = 0;  // > 0: mesh tiles of tileSize samples (sharing border samples) separately
 };

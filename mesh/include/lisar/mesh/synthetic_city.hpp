@@ -10,12 +10,12 @@ namespace lisar {
 
 struct SyntheticCityOptions {
   int cols = 1024, rows = 1024;
-  int buildings = 40;              // box buildings placed at random (may overlap)
-  double minSide = 10, maxSide = 60;       // building footprint sides (m)
-  double minHeight = 5, maxHeight = 40;    // building heights above the terrain (m)
-  double terrainBase = 100;                // mean terrain height (m)
-  double terrainRelief = 15;               // amplitude of the hills (m)
-  double cellSize = 1.0;                   // m
+  int buildings = 40;                          // box buildings placed at random (may overlap)
+  double minSide = 10, maxSide = 60;           // building footprint sides (m)
+  double minHeight = 5, maxHeight = 40;        // building heights above the terrain (m)
+  double terrainBase = 100;                    // mean terrain height (m)
+  double terrainRelief = 15;                   // amplitude of the hills (m)
+  double cellSize = 1.0;                       // m
   double originX = 500000, originY = 5400000;  // UTM-like upper-left corner (m)
   std::uint64_t seed = 1;
 };
