@@ -85,6 +85,18 @@ TEST(Renderer, ReportsTheGlRendererString) {
   EXPECT_NE(renderer().description().find("OpenGL"), std::string::npos) << renderer().description();
 }
 
+TEST(Renderer, AMissingEglDeviceIsAClearError) {
+  GlRendererOptions options;
+  options.device = 999;
+  try {
+    makeGlSarRenderer(options);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("EGL: device 999 does not exist (", 0), 0u) << e.what();
+  }
+  EXPECT_FALSE(listEglDevices().empty());
+}
+
 TEST(Renderer, FlatPlaneReadsSigma0OverSinTheta) {
   TriangleMesh mesh;
   addRectangle(mesh, 0, 0, 200, 150, 0);
