@@ -56,6 +56,9 @@ lisar::tools::Action setup(CLI::App& sub) {
   sub.add_option("--canopy-cell", o->estimate.canopyCellM,
                  "Cell (m) of the canopy surface used for sigma_h in vegetated regions")
       ->capture_default_str();
+  sub.add_option("--canopy-min-height", o->estimate.canopyMinHeightM,
+                 "First returns below this height (m) are not canopy (hits through gaps)")
+      ->capture_default_str();
   sub.add_option("--cell", o->estimate.rasterCellM,
                  "Raster cell (m) for polygon and class regions")
       ->capture_default_str();

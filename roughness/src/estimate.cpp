@@ -59,6 +59,8 @@ void validate(const EstimateOptions& o) {
     throw Error(concat(kStage, ": --detrend-tile ", o.detrendTileM, " must be >= 0"));
   if (!(o.clipSigmas >= 0 && std::isfinite(o.clipSigmas)))
     throw Error(concat(kStage, ": --clip ", o.clipSigmas, " must be >= 0"));
+  if (!(o.canopyMinHeightM >= 0 && std::isfinite(o.canopyMinHeightM)))
+    throw Error(concat(kStage, ": --canopy-min-height ", o.canopyMinHeightM, " must be >= 0"));
   if (!(o.canopyCellM > 0 && std::isfinite(o.canopyCellM)))
     throw Error(concat(kStage, ": --canopy-cell ", o.canopyCellM, " must be > 0"));
   if (!(o.rasterCellM > 0 && std::isfinite(o.rasterCellM)))
@@ -649,12 +651,14 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
           s.cells.clear();
           const double inv = 1.0 / options.canopyCellM;
           for (std::size_t k = 0; k < s.firstH.size(); ++k) {
+            if (s.firstH[k] < options.canopyMinHeightM) continue;  // a hit through a gap
             const auto cx = std::int64_t(std::floor((s.fx[k] - s.fx[0]) * inv)) + (1 << 20);
             const auto cy = std::int64_t(std::floor((s.fy[k] - s.fy[0]) * inv)) + (1 << 20);
             s.cells.emplace_back(std::uint64_t(cx) << 32 | std::uint64_t(cy), k);
           }
           std::sort(s.cells.begin(), s.cells.end());
           std::vector<double> cx, cy, ch;
+          cx.reserve(s.cells.size()), cy.reserve(s.cells.size()), ch.reserve(s.cells.size());
           for (std::size_t a = 0; a < s.cells.size();) {
             std::size_t b = a, top = s.cells[a].second;
             for (; b < s.cells.size() && s.cells[b].first == s.cells[a].first; ++b)

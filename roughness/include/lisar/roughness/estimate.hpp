@@ -23,7 +23,8 @@
 // of freedom are n - 3 x tiles, tiles with fewer than 4 points are left out.
 // Vegetated regions: the visible surface is the canopy, and first returns reach into and through
 // the crowns; sigma_h there is that of the canopy surface: the highest first return per
-// canopyCellM cell, plane-detrended (sigma source "canopy_surface"; range noise not removed, it is
+// canopyCellM cell (first returns below canopyMinHeightM, hits through gaps, left out),
+// plane-detrended (sigma source "canopy_surface"; range noise not removed, it is
 // small against the canopy's metres; only with surface = First). With rangeNoiseM > 0 the known LiDAR noise is removed in quadrature:
 // sigma_h = sqrt(max(0, raw^2 - noise^2)) (raw values are kept too).
 //
@@ -61,6 +62,7 @@ struct EstimateOptions {
   double detrendTileM = 0.0;                  // > 0: a plane per tile of this size (m), not per region
   double clipSigmas = 4.0;                    // drop residuals beyond this x robust sigma; 0: keep all
   double canopyCellM = 1.0;                   // vegetated regions: cell of the canopy surface (m)
+  double canopyMinHeightM = 2.0;              // first returns lower than this are not canopy (m)
   double rasterCellM = 1.0;                   // raster cell for polygon and class regions
   std::uint64_t maxRasterCells = 25'000'000;  // a larger grid is refused (memory)
   int threads = 0;                            // 0: std::thread::hardware_concurrency()
