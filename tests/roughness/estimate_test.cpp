@@ -437,7 +437,10 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   // sigma_h is that of the canopy surface (highest first return per 1 m cell).
   EXPECT_EQ(forest.surfacePoints, 1000u);
   EXPECT_TRUE(forest.canopySurface);
-  EXPECT_GT(forest.sigmaH, 0.3);
+  // Canopy heights span 8.0 .. 9.1 m: the canopy surface's sigma is within that spread, far
+  // below the 4 m of first returns mixing crowns and ground.
+  EXPECT_GT(forest.sigmaH, 0.05);
+  EXPECT_LT(forest.sigmaH, 0.55);
 
   const RegionStats& field = r.stats[1];
   EXPECT_EQ(field.multiReturnShare, 0.0);
