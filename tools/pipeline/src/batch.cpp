@@ -29,6 +29,7 @@
 #include "lisar/core/raster.hpp"
 #include "lisar/lidar/io.hpp"
 #include "lisar/pipeline/pipeline.hpp"
+#include "lisar/simulate/geocode.hpp"
 
 extern char** environ;
 
@@ -143,6 +144,60 @@ void cropProduct(const fs::path& in, const fs::path& out, const Extent& e,
   writeGeoTiff(out, ptrs, names);
 }
 
+// The radar grid of a tile on a lattice shared by every tile (pixel centres at whole multiples
+// of the spacings in the plane-wave frame), wide enough for the buffered cloud with its
+// double-bounce mirror image: tiles' radar pixels then sample the same positions, so their
+// geocoded products and radar images agree pixel for pixel. Only for a fixed plane-wave
+// geometry (no orbit, no pass, no explicit grid); returns a note for the log.
+std::string alignRadarGrid(json& scene, const PointCloud& cloud) {
+  const json defaults = defaultScene();
+  json sensor = defaults["sensor"];
+  if (scene.contains("sensor"))
+    for (const auto& [k, v] : scene["sensor"].items()) sensor[k] = v;
+  const json acquisition = scene.value("acquisition", json::object());
+  if (sensor.contains("rows") || !acquisition.value("pass", std::string()).empty() ||
+      !acquisition.value("orbit", json::object()).empty())
+    return "radar grid: the scene's own (not aligned across tiles)";
+  PlaneWaveGrid g;
+  try {
+    g.headingDeg = sensor.at("heading_deg").get<double>();
+    g.incidenceDeg = sensor.at("incidence_deg").get<double>();
+    g.rightLooking = sensor.at("look").get<std::string>() != "left";
+    g.groundRange = sensor.at("range").get<std::string>() == "ground";
+    g.azimuthSpacing = sensor.at("azimuth_spacing_m").get<double>();
+    g.rangeSpacing = sensor.at("range_spacing_m").get<double>();
+  } catch (const json::exception& e) {
+    throw Error(concat("sensor: ", e.what()));
+  }
+  if (!(g.azimuthSpacing > 0 && g.rangeSpacing > 0) || cloud.empty())
+    return "radar grid: the scene's own";
+  const double hf = cloud.crs.horizontalToMetre(), vf = cloud.crs.verticalToMetre();
+  double zLow = INFINITY;
+  for (double z : cloud.z) zLow = std::min(zLow, z * vf);
+  double r0 = INFINITY, r1 = -INFINITY, c0 = INFINITY, c1 = -INFINITY;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const double x = cloud.x[i] * hf, y = cloud.y[i] * hf, z = cloud.z[i] * vf;
+    for (double h : {z, zLow, 2 * zLow - z}) {  // the point, its foot, its mirror image
+      const auto rc = g.radarFromMap(Vec3d{x, y, h});
+      r0 = std::min(r0, rc[0]), r1 = std::max(r1, rc[0]);
+      c0 = std::min(c0, rc[1]), c1 = std::max(c1, rc[1]);
+    }
+  }
+  // Margin: the DSM's cells and walls reach a little beyond the points.
+  const int mr = int(std::ceil(3.0 / g.azimuthSpacing)) + 2;
+  const int mc = int(std::ceil(3.0 / g.rangeSpacing)) + 2;
+  const long long row0 = (long long)std::floor(r0) - mr, row1 = (long long)std::ceil(r1) + mr;
+  const long long col0 = (long long)std::floor(c0) - mc, col1 = (long long)std::ceil(c1) + mc;
+  json& out = scene["sensor"];
+  out["rows"] = row1 - row0 + 1;
+  out["cols"] = col1 - col0 + 1;
+  out["azimuth0_m"] = double(row0) * g.azimuthSpacing;
+  out["range0_m"] = double(col0) * g.rangeSpacing;
+  return concat("radar grid aligned: ", row1 - row0 + 1, " x ", col1 - col0 + 1,
+                " pixels from azimuth ", out["azimuth0_m"].get<double>(), " m, range ",
+                out["range0_m"].get<double>(), " m");
+}
+
 std::string isoNow() {
   const std::time_t t = std::time(nullptr);
   char buf[32];
@@ -253,8 +308,19 @@ BatchPlan planBatch(const json& userScene, const fs::path& baseDir,
     }
     plan.tiles.push_back(tile);
   }
-  // Cores: bounds rounded to the DTM grid, so that tiles cut on round coordinates meet exactly.
-  const double g = plan.gridM / plan.unitToMetre;
+  // Cores: bounds rounded to a tiling lattice, so that tiles cut on round coordinates meet
+  // exactly even when sparse points stop short of the cut: a power of ten (tile units) at most a
+  // fifth of the smallest tile side, and at least the DTM cell.
+  double minSide = INFINITY;
+  for (const BatchTile& t : plan.tiles)
+    if (t.error.empty())
+      minSide = std::min({minSide, t.bounds.maxX - t.bounds.minX, t.bounds.maxY - t.bounds.minY});
+  double g = plan.gridM / plan.unitToMetre;
+  if (std::isfinite(minSide) && minSide / 5 > g) {
+    const double decade = std::pow(10.0, std::floor(std::log10(minSide / 5)));
+    g = std::max(g, std::round(decade / g) * g);
+  }
+  plan.coreGrid = g;
   for (BatchTile& t : plan.tiles) {
     if (!t.error.empty()) continue;
     t.core = {std::round(t.bounds.minX / g) * g, std::round(t.bounds.minY / g) * g,
@@ -285,6 +351,7 @@ void writePlan(const BatchPlan& plan) {
                   {"h_max_m", plan.hMaxM},
                   {"buffer_m", plan.bufferM},
                   {"grid_m", plan.gridM},
+                  {"core_grid", plan.coreGrid},
                   {"tiles", tiles}};
   ensureDirectory(plan.outDir);
   writeFileAtomic(plan.outDir / "batch.json", j.dump(2));
@@ -306,6 +373,7 @@ BatchPlan readPlan(const fs::path& outDir) {
     plan.hMaxM = j.at("h_max_m");
     plan.bufferM = j.at("buffer_m");
     plan.gridM = j.at("grid_m");
+    plan.coreGrid = j.at("core_grid");
     for (const json& t : j.at("tiles")) {
       BatchTile tile;
       tile.name = t.at("name");
@@ -371,8 +439,11 @@ TileResult processTile(const BatchPlan& plan, std::size_t index) {
     } else {
       result.points = readLasHeader(input).pointCount;
     }
-    // 2. The chain.
-    const auto summaries = runScene(tileScene(plan, index), plan.baseDir);
+    // 2. The chain, on the shared radar lattice.
+    json scene = tileScene(plan, index);
+    const std::string gridNote = alignRadarGrid(scene, readPointCloud(input));
+    std::fprintf(stderr, "batch: %s: %s\n", tile.name.c_str(), gridNote.c_str());
+    const auto summaries = runScene(scene, plan.baseDir);
     for (const auto& s : summaries)
       std::fprintf(stderr, "batch: %s: %-10s %-11s %8.2f s  %s\n", tile.name.c_str(),
                    s.name.c_str(), s.status.c_str(), s.seconds, s.note.c_str());

@@ -5,8 +5,9 @@
 // buffer, in the tiles' units, wide enough for ground filtering (ground.smrf.max_window, the
 // largest building's half width) and for the SAR products: h_max·cot θ towards the sensor
 // (layover) and h_max·tan θ away from it (shadow), with h_max = the largest per-tile spread of z
-// (99.9th minus 1st percentile). Each tile's core is its extent snapped to the DTM grid, so
-// adjacent cores meet exactly.
+// (99.9th minus 1st percentile). Each tile's core is its extent snapped to a lattice (a power
+// of ten at most a fifth of the smallest tile side, at least the DTM cell), so adjacent cores
+// meet exactly when the tiles were cut on round coordinates.
 //
 // Per tile (DIR/tiles/<name>/): input.las = the tile's and its neighbours' points inside the core
 // grown by the buffer; run/ = runScene on it; core/ = dtm, dsm, sigma_h and geocoded cropped to
@@ -44,7 +45,7 @@ struct BatchTile {
   std::string name;         // unique, from the file name
   std::filesystem::path input;
   Extent bounds;            // of the points (tile units)
-  Extent core;              // bounds snapped to the DTM grid (tile units)
+  Extent core;              // bounds snapped to the core lattice (tile units)
   std::uint64_t points = 0;
   double zLow = 0, zHigh = 0;  // 1st and 99.9th percentile of z (tile units)
   std::string error;        // non-empty: the tile could not be read when planning
@@ -59,7 +60,8 @@ struct BatchPlan {
   double groundWindowM = 18;        // ground.smrf.max_window
   double hMaxM = 0;                 // from the data
   double bufferM = 0;               // the buffer, metres
-  double gridM = 1;                 // DTM cell: cores are snapped to it
+  double gridM = 1;                 // DTM cell
+  double coreGrid = 1;              // lattice the cores are snapped to (tile units)
   std::vector<BatchTile> tiles;
 
   double buffer() const { return bufferM / unitToMetre; }  // tile units
