@@ -33,9 +33,10 @@ std::string lowerExtension(const std::filesystem::path& p) {
 
 lisar::tools::Action setup(CLI::App& sub) {
   auto o = std::make_shared<Opts>();
-  sub.add_option("input", o->in,
-                 "Height raster (.tif, .png 16-bit, .exr), point cloud (.las, .pcd: a DSM from "
-                 "first returns at --resolution) or CityJSON city model (.json: converted)")
+  sub.add_option(
+         "input", o->in,
+         "Height raster (.tif, .png 16-bit, .exr), point cloud (.las, .pcd: a DSM from "
+         "first returns at --resolution), or a city model to convert (.json CityJSON, .obj)")
       ->required();
   sub.add_option("-o,--output", o->out, "Mesh: .ply (binary, face material) or .obj (+ .mtl)")
       ->required();
@@ -87,6 +88,12 @@ lisar::tools::Action setup(CLI::App& sub) {
         lisar::writePly(o->out, mesh,
                         o->ascii ? lisar::PlyEncoding::Ascii : lisar::PlyEncoding::Binary);
     };
+    if (inExt == ".obj") {  // an OBJ city model: converted (materials from usemtl)
+      const lisar::TriangleMesh mesh = lisar::readObj(o->in);
+      write(mesh);
+      std::printf("mesh: OBJ %zu triangles, %zu vertices\n", mesh.faceCount(), mesh.vertexCount());
+      return 0;
+    }
     if (inExt == ".json") {
       lisar::CityJsonOptions city;
       city.lod = o->lod;

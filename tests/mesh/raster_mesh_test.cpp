@@ -255,6 +255,42 @@ TEST(ObjIo, WritesVerticesFacesAndMaterials) {
   EXPECT_FALSE(std::filesystem::exists(dir / "bad.obj"));
 }
 
+TEST(ObjIo, RoundTripAndForeignObj) {
+  test::TempDir dir;
+  TriangleMesh m;
+  m.vertices = {{654321.123456789, 5432109.87654321, 12.5}, {1, 0, 0}, {0, 1, 0}, {1, 1, 1}};
+  m.faces = {{0, 1, 2}, {1, 3, 2}};
+  m.material = {-3, 12};
+  m.crsWkt = "EPSG:32632";
+  writeObj(dir / "r.obj", m);
+  const TriangleMesh back = readObj(dir / "r.obj");
+  EXPECT_EQ(back.vertices, m.vertices);  // %.17g: exact doubles
+  EXPECT_EQ(back.crsWkt, "EPSG:32632");
+  ASSERT_EQ(back.faces.size(), 2u);
+  std::map<std::int32_t, std::array<std::uint32_t, 3>> byMaterial;
+  for (std::size_t f = 0; f < 2; ++f) byMaterial[back.material[f]] = back.faces[f];
+  EXPECT_EQ(byMaterial[-3], m.faces[0]);
+  EXPECT_EQ(byMaterial[12], m.faces[1]);
+  // Blender-style: v/vt/vn, a quad (fan), relative indices, named materials.
+  std::ofstream(dir / "q.obj") << "o thing\nv 0 0 0\nv 2 0 0\nv 2 2 0\nv 0 2 0\nvt 0 0\n"
+                                  "usemtl Roof\nf 1/1/1 2/1/1 3/1/1 4/1/1\nusemtl Wall\n"
+                                  "f -4//1 -3//1 -1//1\n";
+  const TriangleMesh q = readObj(dir / "q.obj");
+  ASSERT_EQ(q.faces.size(), 3u);
+  EXPECT_EQ(q.faces[1], (std::array<std::uint32_t, 3>{0, 2, 3}));
+  EXPECT_EQ(q.faces[2], (std::array<std::uint32_t, 3>{0, 1, 3}));
+  EXPECT_EQ(q.material, (std::vector<std::int32_t>{1, 1, 2}));
+  std::ofstream(dir / "bad.obj") << "v 0 0 0\nv 1 0 0\nf 1 2 7\n";
+  try {
+    readObj(dir / "bad.obj");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(
+        std::string(e.what()),
+        (dir / "bad.obj").string() + ": line 3: face vertex 7 out of range (2 vertices so far)");
+  }
+}
+
 TEST(MeshCli, MeshesAGeoTiffToPlyAndObj) {
   test::TempDir dir;
   RasterF r = boxOnFlatGround();
