@@ -90,6 +90,19 @@ struct View {
   double rangeEdgeRel = 0;  // range coordinate of the grid's first cell edge, minus s * dO
 };
 
+// Per-cell accumulators of the scatter; kept by the renderer between renders so that repeated
+// renders (tiles of a city, benchmark runs) reuse the memory instead of faulting it in again.
+struct Accumulators {
+  std::vector<double> single, doubles, dominant;
+  std::vector<float> visibleCoverage, occluded, layover, incidence, height;
+  std::vector<std::uint32_t> countSingle, countDouble;
+  void reset(std::size_t n) {
+    for (auto* v : {&single, &doubles, &dominant}) v->assign(n, 0.0);
+    for (auto* v : {&visibleCoverage, &occluded, &layover, &incidence, &height}) v->assign(n, 0.f);
+    for (auto* v : {&countSingle, &countDouble}) v->assign(n, 0u);
+  }
+};
+
 class GlSarRenderer final : public SarRenderer {
  public:
   explicit GlSarRenderer(const GlRendererOptions& options)
@@ -117,6 +130,7 @@ class GlSarRenderer final : public SarRenderer {
   gl::Context context_;
   GLuint program_ = 0;
   int targetW_ = 0, targetH_ = 0;
+  Accumulators acc_;
   GLuint fbo_[2] = {0, 0}, idTex_[2] = {0, 0}, depthColorTex_[2] = {0, 0}, depthTex_[2] = {0, 0};
 };
 
@@ -355,24 +369,6 @@ std::uint32_t countSamples(const PreparedScene& scene, const std::array<std::uin
   return static_cast<std::uint32_t>(std::min<std::uint64_t>(count, 0xFFFFFFFFu));
 }
 
-// Per-cell accumulators of the scatter.
-struct Accumulators {
-  std::vector<double> single, doubles, dominant;
-  std::vector<float> visibleCoverage, occluded, layover, incidence, height;
-  std::vector<std::uint32_t> countSingle, countDouble;
-  explicit Accumulators(std::size_t n)
-      : single(n),
-        doubles(n),
-        dominant(n),
-        visibleCoverage(n),
-        occluded(n),
-        layover(n),
-        incidence(n),
-        height(n),
-        countSingle(n),
-        countDouble(n) {}
-};
-
 SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sensor,
                                RenderStats* statsOut) {
   const auto start = Clock::now();
@@ -460,14 +456,21 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   SarImage image;
   const auto a0 = Clock::now();
   image.allocate(grid);
-  Accumulators acc(grid.cells());
+  Accumulators& acc = acc_;
+  acc.reset(grid.cells());
   stats.prepareS += seconds(a0, Clock::now());
 
   const auto& gl = context_.gl();
   context_.makeCurrent();
   const int tile = std::max(1, std::min(options_.maxTileSize, context_.maxTextureSize()));
   const int targetW = static_cast<int>(std::min<long long>(tile, std::max(1LL, view.cols)));
-  const int targetH = static_cast<int>(std::min<long long>(tile, std::max(1LL, view.rows)));
+  // Tiles as tall as the texture limit allows within a budget of samples (every tile draws the
+  // whole mesh again, so fewer tiles save geometry work; the budget bounds the render targets).
+  const long long tallest = std::max<long long>(1, options_.maxTileSamples / targetW);
+  const int targetH = static_cast<int>(std::min<long long>(
+      std::min<long long>(
+          tallest, std::max(1, std::min(options_.maxTileSize * 4, context_.maxTextureSize()))),
+      std::max(1LL, view.rows)));
 
   // Upload.
   auto t0 = Clock::now();

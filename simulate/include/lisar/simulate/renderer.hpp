@@ -49,7 +49,8 @@ struct RenderStats {
   double energyOutsideGrid =
       0;  // power (x cell area) in the grid's azimuth lines beyond its range ends
   double energyUnsampled = 0;  // power (x cell area) of triangles too small to catch a sample
-  double prepareS = 0, countS = 0, uploadS = 0, renderS = 0, readbackS = 0, scatterS = 0, postS = 0, totalS = 0;
+  double prepareS = 0, countS = 0, uploadS = 0, renderS = 0, readbackS = 0, scatterS = 0, postS = 0,
+         totalS = 0;
   nlohmann::json toJson() const;
 };
 
@@ -66,7 +67,8 @@ struct GlRendererOptions {
   // EGL device (EGL_EXT_device_enumeration order); -1: the first device giving a GL 4.5 core
   // context, then Mesa's surfaceless platform, then the default display.
   int device = -1;
-  int maxTileSize = 4096;  // sensor-view tile edge (further capped by GL_MAX_TEXTURE_SIZE)
+  int maxTileSize = 4096;  // tile width; height up to 4x that (both capped by GL_MAX_TEXTURE_SIZE)
+  long long maxTileSamples = 1LL << 24;  // and at most this many samples per tile
 };
 // Throws lisar::Error when no EGL display or no OpenGL 4.5 core context can be had.
 std::unique_ptr<SarRenderer> makeGlSarRenderer(const GlRendererOptions& options = {});
