@@ -2,6 +2,7 @@
 //
 //   bench_ground [--points N] [--runs R] [--pmf-points M] [--las FILE]... [--no-city] [--no-pmf]
 //                [--smrf-threshold T] [--smrf-slope S] [--smrf-window W] [--smrf-mean-passes P]
+//                [--smrf-square]
 //
 // City (default 10 M points): the synthetic city (synth.hpp) scanned once and cached as LAS in
 // $TMPDIR; then read + SMRF + DTM (1 m) + normalize timed (median of R runs), end-to-end points
@@ -271,6 +272,7 @@ int main(int argc, char** argv) {
     else if (a == "--smrf-slope") gSmrf.slope = std::stod(next());
     else if (a == "--smrf-window") gSmrf.maxWindow = std::stod(next());
     else if (a == "--smrf-mean-passes") gSmrf.meanPasses = std::stoi(next());
+    else if (a == "--smrf-square") gSmrf.squareWindows = true;
     else {
       std::fprintf(stderr, "bench_ground: unknown option %s\n", a.c_str());
       return 2;

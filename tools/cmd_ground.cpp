@@ -42,6 +42,8 @@ lisar::tools::Action setup(CLI::App& sub) {
                  "SMRF refinement passes against the cell mean of the ground (lisar extension; 0 = "
                  "Pingel et al.)")
       ->capture_default_str();
+  sub.add_flag("--square-windows", s.squareWindows,
+               "SMRF square windows: faster for large --window, slightly less accurate");
   auto& p = o->ground.pmf;
   sub.add_option("--pmf-cell", p.cell, "PMF cell size, m")->capture_default_str();
   sub.add_option("--pmf-window", p.maxWindow, "PMF max window width, m")->capture_default_str();

@@ -1,6 +1,7 @@
 // Ground filtering: raster morphology, SMRF and PMF on synthetic scenes with exact ground truth,
 // the class rules, the error measures, and the extremes (one point, flat, steep, a 200 m roof).
 #include <cmath>
+#include <random>
 
 #include "lisar/core/error.hpp"
 #include "lisar/lidar/ground.hpp"
@@ -42,7 +43,9 @@ TEST(GroundGrid, OpeningRemovesNarrowBumpsAndKeepsPlanes) {
   for (int r = 4; r < n - 4; ++r)
     for (int c = 4; c < n - 4; ++c) {
       const bool nearBump = r >= 6 && r < 17 && c >= 6 && c < 17;
-      if (!nearBump) EXPECT_NEAR(opened[r * n + c], v[r * n + c], 1e-5) << c << "," << r;
+      if (!nearBump) {
+        EXPECT_NEAR(opened[r * n + c], v[r * n + c], 1e-5) << c << "," << r;
+      }
       EXPECT_LE(opened[r * n + c], bumped[r * n + c]);  // an opening never raises
     }
   for (int r = 10; r < 13; ++r)
@@ -68,14 +71,14 @@ TEST(GroundGrid, InpaintKeepsDataAndFillsConstantsExactly) {
   ASSERT_TRUE(grid::inpaint(holed, n, n));
   for (int r = 0; r < n; ++r)
     for (int c = 0; c < n; ++c) {
-      const float v = holed[r * n + c];
+      const float filled = holed[r * n + c];
       if (r < 4 || r >= 10 || c < 4 || c >= 10) {
-        EXPECT_EQ(v, ramp[r * n + c]);  // data kept
+        EXPECT_EQ(filled, ramp[r * n + c]);  // data kept
         continue;
       }
-      EXPECT_GE(v, 3.0f - 1e-4f);  // maximum principle: within the hole's border values
-      EXPECT_LE(v, 10.0f + 1e-4f);
-      EXPECT_NEAR(v, ramp[r * n + c], 1.5f) << c << "," << r;
+      EXPECT_GE(filled, 3.0f - 1e-4f);  // maximum principle: within the hole's border values
+      EXPECT_LE(filled, 10.0f + 1e-4f);
+      EXPECT_NEAR(filled, ramp[r * n + c], 1.5f) << c << "," << r;
     }
   std::vector<float> none(4, NAN);
   EXPECT_FALSE(grid::inpaint(none, 2, 2));
@@ -296,6 +299,36 @@ TEST(ClassifyGround, EmptyCloudAndNoCandidatesAreErrors) {
   }
   EXPECT_EQ(groundMethodFromString("pmf"), GroundMethod::Pmf);
   EXPECT_THROW(groundMethodFromString("csf"), Error);
+}
+
+}  // namespace
+}  // namespace lisar
+
+namespace lisar {
+namespace {
+
+TEST(GroundGrid, SquareFiltersMatchBruteForce) {
+  const int cols = 23, rows = 17;
+  std::vector<float> values(cols * rows);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-5, 5);
+  for (float& x : values) x = u(rng);
+  for (int radius : {1, 2, 5, 12, 30}) {
+    std::vector<float> eroded, dilated;
+    grid::erodeSquare(values, eroded, cols, rows, radius);
+    grid::dilateSquare(values, dilated, cols, rows, radius);
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) {
+        float lo = INFINITY, hi = -INFINITY;
+        for (int rr = std::max(0, r - radius); rr <= std::min(rows - 1, r + radius); ++rr)
+          for (int cc = std::max(0, c - radius); cc <= std::min(cols - 1, c + radius); ++cc) {
+            lo = std::min(lo, values[rr * cols + cc]);
+            hi = std::max(hi, values[rr * cols + cc]);
+          }
+        ASSERT_EQ(eroded[r * cols + c], lo) << radius << " " << c << "," << r;
+        ASSERT_EQ(dilated[r * cols + c], hi) << radius << " " << c << "," << r;
+      }
+  }
 }
 
 }  // namespace

@@ -59,7 +59,54 @@ void morphStep(const std::vector<float>& in, std::vector<float>& out, int cols, 
   }
 }
 
+// Running min/max over a window of 2r+1 samples of one line (van Herk / Gil-Werman): the line is
+// padded with `identity`, cut into blocks of the window length, and each window is the union
+// of a block suffix and the next block's prefix.
+template <class Pick>
+void runningLine(const float* in, std::size_t stride, float* out, int n, int r, float identity,
+                 Pick pick, std::vector<float>& p, std::vector<float>& g, std::vector<float>& h) {
+  const int w = 2 * r + 1;
+  const int m = ((n + 2 * r + w - 1) / w) * w;
+  p.assign(std::size_t(m), identity);
+  for (int i = 0; i < n; ++i) p[std::size_t(r + i)] = in[std::size_t(i) * stride];
+  g.resize(std::size_t(m));
+  h.resize(std::size_t(m));
+  for (int k = 0; k < m; ++k) g[k] = (k % w == 0) ? p[k] : pick(g[k - 1], p[k]);
+  for (int k = m - 1; k >= 0; --k) h[k] = (k % w == w - 1) ? p[k] : pick(h[k + 1], p[k]);
+  for (int i = 0; i < n; ++i) out[std::size_t(i) * stride] = pick(h[i], g[i + 2 * r]);
+}
+
+template <class Pick>
+void squareFilter(const std::vector<float>& in, std::vector<float>& out, int cols, int rows,
+                  int radius, float identity, Pick pick) {
+  LISAR_CHECK(in.size() == std::size_t(cols) * rows);
+  out.resize(in.size());
+  if (radius <= 0) {
+    out = in;
+    return;
+  }
+  std::vector<float> p, g, h, tmp(in.size());
+  for (int r = 0; r < rows; ++r)
+    runningLine(in.data() + std::size_t(r) * cols, 1, tmp.data() + std::size_t(r) * cols, cols,
+                radius, identity, pick, p, g, h);
+  for (int c = 0; c < cols; ++c)
+    runningLine(tmp.data() + c, std::size_t(cols), out.data() + c, rows, radius, identity, pick,
+                p, g, h);
+}
+
 }  // namespace
+
+void erodeSquare(const std::vector<float>& in, std::vector<float>& out, int cols, int rows,
+                 int radius) {
+  squareFilter(in, out, cols, rows, radius, INFINITY,
+               [](float a, float b) { return std::min(a, b); });
+}
+
+void dilateSquare(const std::vector<float>& in, std::vector<float>& out, int cols, int rows,
+                  int radius) {
+  squareFilter(in, out, cols, rows, radius, -INFINITY,
+               [](float a, float b) { return std::max(a, b); });
+}
 
 void erodeStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k) {
   morphStep(in, out, cols, rows, k, [](float a, float b) { return std::min(a, b); });

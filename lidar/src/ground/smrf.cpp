@@ -3,8 +3,9 @@
 // Steps (parameters in SmrfOptions, ground.hpp):
 //   1. minimum surface ZImin: lowest candidate per cell (cell size `cell`);
 //   2. empty cells inpainted;
-//   3. progressive opening with window radius 1..maxWindow/cell cells; a cell whose surface the
-//      step of radius r lowers by more than slope * r * cell is an object;
+//   3. progressive opening with window radius 1..maxWindow/cell cells (octagons, or squares
+//      with squareWindows); a cell whose surface the step of radius r lowers by more than slope * r * cell
+//      is an object;
 //   4. provisional DEM ZIpro: ZImin without objects (and empty cells), inpainted again;
 //   5. a point is ground when |z - ZIpro(x, y)| (bilinear) <= threshold + scalar * slope(ZIpro).
 // Everything runs in metres (grid relative to the candidates' minimum corner, z relative to
@@ -80,12 +81,27 @@ std::vector<std::uint8_t> smrfGround(const PointCloud& cloud,
   // 2. Inpainting.
   std::vector<float> surface = zMin;
   grid::inpaint(surface, cols, rows);
+  const std::vector<float> surface0 = surface;
   // 3. Progressive opening.
   const int maxRadius = int(std::ceil(o.maxWindow / o.cell - 1e-9));
   std::vector<std::uint8_t> object(cells, 0);
-  {
-    std::vector<float> erosion = surface, nextErosion, opening, tmp;
+  if (o.squareWindows) {
+    // Square windows by van Herk / Gil-Werman: O(cells) per radius whatever its size.
+    std::vector<float> erosion, opening;
     std::vector<float>& previous = surface;  // surface of the previous step (reused in place)
+    for (int radius = 1; radius <= maxRadius; ++radius) {
+      grid::erodeSquare(surface0, erosion, cols, rows, radius);
+      grid::dilateSquare(erosion, opening, cols, rows, radius);
+      const float threshold = float(o.slope * o.cell * radius);
+      for (std::size_t c = 0; c < cells; ++c)
+        if (previous[c] - opening[c] > threshold) object[c] = 1;
+      previous.swap(opening);
+    }
+  } else {
+    // Octagons (near-disks, as Pingel's disk): erosion grows by one step per radius; the
+    // dilation back costs `radius` steps, so the whole filter is O(maxRadius^2 / 2) passes.
+    std::vector<float> erosion = surface, nextErosion, opening, tmp;
+    std::vector<float>& previous = surface;
     for (int radius = 1; radius <= maxRadius; ++radius) {
       grid::erodeStep(erosion, nextErosion, cols, rows, radius);
       erosion.swap(nextErosion);

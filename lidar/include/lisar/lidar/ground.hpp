@@ -41,9 +41,11 @@ struct SmrfOptions {
   double slope = 0.15;
   // Maximum window RADIUS, metres. The opening removes objects narrower than twice the radius,
   // so this MUST COVER THE LARGEST BUILDING: at least half of its smallest horizontal extent
-  // (18 m removes buildings up to ~36 m across; a 200 m x 200 m roof needs > 100 m). Larger
-  // windows cost time (about radius^2 / 2 raster passes) and smooth ridges and terrain edges.
-  double maxWindow = 18.0;
+  // (a 200 m x 200 m roof needs > 100 m). Default 30 m (buildings up to ~60 m across), not
+  // PDAL's 18 m: on the synthetic city 18 m leaves its block and courtyard buildings as ground
+  // (DTM RMSE under buildings 2.6 m; 0.14 m with 30 m). Larger windows cost time (about
+  // radius^2 / 2 raster passes; see squareWindows) and smooth ridges and terrain edges.
+  double maxWindow = 30.0;
   // Elevation threshold, metres: a point within threshold + scalar * local slope of the
   // provisional ground surface (bilinear between cell centres) is ground.
   double threshold = 0.5;
@@ -53,6 +55,9 @@ struct SmrfOptions {
   // the per-cell MEAN of the points accepted so far instead of the minimum surface, which sits
   // below rough ground.
   int meanPasses = 0;
+  // Square windows (van Herk / Gil-Werman, O(1) per cell and radius) instead of octagons: faster
+  // for large windows, but more Type I on the synthetic city (7.5% against 5.7% at 30 m).
+  bool squareWindows = false;
 };
 
 // PCL progressive morphological filter parameters (PCL's names; lengths in metres).

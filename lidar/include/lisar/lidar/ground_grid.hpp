@@ -11,6 +11,14 @@ namespace lisar::grid {
 void erodeStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k);
 void dilateStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k);
 
+// Erosion / dilation with a (2 radius + 1)-cell SQUARE, separable, by the van Herk / Gil-Werman
+// algorithm: about 3 comparisons per cell and pass whatever the radius (the octagon steps above
+// cost `radius` passes). Cells outside the grid are ignored.
+void erodeSquare(const std::vector<float>& in, std::vector<float>& out, int cols, int rows,
+                 int radius);
+void dilateSquare(const std::vector<float>& in, std::vector<float>& out, int cols, int rows,
+                  int radius);
+
 // Morphological opening with the octagon of `radius` cells (erosion then dilation).
 std::vector<float> open(const std::vector<float>& in, int cols, int rows, int radius);
 
