@@ -203,6 +203,25 @@ TEST(Renderer, BoxBuildingLayoverShadowAndDihedral) {
   EXPECT_NEAR(image.incidence[std::size_t(mid) * cols + 5], 35.0, 1e-3);
 }
 
+TEST(Renderer, LeftLookingMirrorsTheBoxGeometry) {
+  // Sensor east: the east wall (x = 140) lies over, the shadow falls west, the dihedral returns
+  // at the east wall foot's range -u.P = -140 sin(theta).
+  BoxScene scene;
+  scene.sensor.look = LookSide::Left;
+  const SarImage image = renderer().render(scene.mesh, scene.sensor);
+  const double st = std::sin(scene.theta), ct = std::cos(scene.theta);
+  const int cols = image.grid.cols, r = image.grid.rows / 2;
+  const float* lay = &image.layover[std::size_t(r) * cols];
+  const float* sh = &image.shadow[std::size_t(r) * cols];
+  const float* dbl = &image.doubles[std::size_t(r) * cols];
+  EXPECT_NEAR(std::accumulate(lay, lay + cols, 0.0), scene.h * ct, 0.5);
+  EXPECT_NEAR(std::accumulate(sh, sh + cols, 0.0), scene.h / ct, 0.5);
+  double sum = 0, moment = 0;
+  for (int c = 0; c < cols; ++c) sum += dbl[c], moment += c * double(dbl[c]);
+  ASSERT_GT(sum, 0);
+  EXPECT_NEAR(moment / sum, scene.column(image, -140 * st), 0.5);
+}
+
 TEST(Renderer, SameImageAtTheOriginAndAtUtmCoordinates) {
   BoxScene scene;
   TriangleMesh utm = scene.mesh;
