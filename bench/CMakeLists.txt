@@ -5,5 +5,5 @@ foreach(source ${bench_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE lisar::flags lisar::core lisar::lidar lisar::mesh
-                                        lisar::roughness lisar::simulate)
+                                        lisar::roughness lisar::simulate lisar::pipeline)
 endforeach()

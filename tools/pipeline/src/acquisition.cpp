@@ -279,7 +279,8 @@ std::string writeProducts(const fs::path& out, const fs::path& cloudPath, const 
     radar["azimuth_axis"]["time_spacing_s"] = g.azimuthSpacing / a.azimuthPerSecond;
     if (!g.groundRange) radar["range_axis"]["first_slant_range_m"] = a.centreRange + (g.range0 - rc);
   }
-  const Crs metric = Crs::fromWkt(a.crsWkt.empty() ? dtm.crsWkt : a.crsWkt);
+  const std::string metricWkt = a.crsWkt.empty() ? dtm.crsWkt : a.crsWkt;
+  const Crs metric = metricWkt.empty() ? Crs() : Crs::fromWkt(metricWkt);
   json corners = json::array();
   for (auto [row, col] : {std::pair{0, 0}, {0, g.cols - 1}, {g.rows - 1, 0}, {g.rows - 1, g.cols - 1}}) {
     auto xy = mapFromRadarOnDtm(g, row, col, dtm);

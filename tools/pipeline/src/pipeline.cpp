@@ -77,7 +77,77 @@ json defaultScene() {
         {"psf", false}}},
       {"acquisition", defaultAcquisition()},
       {"products", {{"geocode_resolution_m", 0.0}}},  // 0: the DTM's resolution
+      {"quality", ""},  // "", fast, balanced, accurate: presets (applyQualityPreset)
   };
+}
+
+namespace {
+bool userSet(const json& user, const std::string& section, const std::string& key) {
+  return user.contains(section) && user[section].is_object() && user[section].contains(key);
+}
+}  // namespace
+
+std::vector<std::string> applyQualityPreset(json& scene, const json& user) {
+  const std::string quality = scene["quality"];
+  std::vector<std::string> log;
+  if (quality.empty()) return log;
+  int level;
+  if (quality == "fast") level = 0;
+  else if (quality == "balanced") level = 1;
+  else if (quality == "accurate") level = 2;
+  else throw Error(concat("quality: '", quality, "' (expected fast, balanced or accurate)"));
+  json& sensor = scene["sensor"];
+  const double spacing = std::min(sensor.value("azimuth_spacing_m", 1.0), sensor.value("range_spacing_m", 1.0));
+  const double theta = sensor.value("incidence_deg", 35.0) * M_PI / 180.0;
+  auto set = [&](const std::string& section, const std::string& key, const json& value,
+                 const std::string& why) {
+    if (userSet(user, section, key)) {
+      log.push_back(concat(section, ".", key, " = ", scene[section][key].dump(), ": set by the scene"));
+      return;
+    }
+    scene[section][key] = value;
+    log.push_back(concat(section, ".", key, " = ", value.dump(), ": ", why));
+  };
+  // A height error dz moves a scatterer dz cos(theta) in slant range: keep it to a share of a pixel.
+  const double share[] = {1.0, 0.5, 0.25};
+  const double maxError = std::clamp(share[level] * spacing / std::cos(theta), 0.05, 2.0);
+  set("mesh", "max_error", std::round(maxError * 1000) / 1000,
+      concat("slant-range error at most ", share[level], " pixel at ", theta * 180 / M_PI, " deg"));
+  const double cellFactor[] = {2.0, 1.0, 0.5};
+  const double cell = std::clamp(cellFactor[level] * spacing, 0.5, 4.0);
+  set("mesh", "resolution", cell, concat(cellFactor[level], " x the pixel size, at least 0.5 m"));
+  set("dtm", "resolution", cell, "as the DSM");
+  const int oversampling[] = {1, 2, 4};
+  set("sensor", "oversampling", oversampling[level], "sensor-view samples per pixel and axis");
+  set("mesh", "walls", level > 0,
+      level > 0 ? "vertical walls place layover and double bounce" : "skipped for speed");
+  set("sensor", "psf", level == 2,
+      level == 2 ? "impulse response around strong scatterers (above psf_threshold only)"
+                 : "no impulse response");
+  const double planeWavePx[] = {0.5, 0.1, 0.05};
+  set("acquisition", "max_plane_wave_error_px", planeWavePx[level],
+      "plane wave where its error stays below this share of a range pixel, exact elsewhere");
+  if (level == 0) set("sensor", "double_bounce", false, "skipped for speed");
+  if (level == 2) set("sensor", "double_bounce", true, "always modelled");
+  return log;
+}
+
+bool smoothGroundForDoubleBounce(const fs::path& classRaster, double minSmoothShare,
+                                 std::string* why) {
+  const RasterF classes = readRasterF(classRaster);
+  std::size_t valid = 0, smooth = 0;
+  for (float v : classes.values) {
+    if (classes.isNodata(v) || v == 0) continue;
+    ++valid;
+    smooth += v == 1.0f;
+  }
+  const double shareSmooth = valid ? double(smooth) / valid : 0.0;
+  const bool on = shareSmooth >= minSmoothShare;
+  if (why)
+    *why = concat("double bounce ", on ? "on" : "off", ": ", std::round(shareSmooth * 1000) / 10,
+                  "% of the roughness cells are smooth at the band (threshold ",
+                  minSmoothShare * 100, "%)");
+  return on;
 }
 
 namespace {
@@ -112,6 +182,8 @@ void mergeStrict(json& base, const json& user, const std::string& path) {
 
 struct Context {
   json scene;
+  bool decideDoubleBounce = false;  // balanced preset: from the roughness at the band
+  std::string doubleBounceNote;
   fs::path baseDir, out;
   fs::path cloud;  // the input cloud (after synth)
   Acquisition acquisition;
@@ -323,6 +395,9 @@ class MeshStage final : public Stage {
 SensorConfig sceneSensor(const Context& c) {
   json sensor = c.scene["sensor"];
   applyAcquisition(c.acquisition, sensor);
+  if (c.decideDoubleBounce)
+    sensor["double_bounce"] = smoothGroundForDoubleBounce(
+        c.out / "roughness" / ("class_" + c.band + ".tif"), 0.01, nullptr);
   if (!sensor.contains("materials")) {
     const json materials = readJsonFile((c.out / "roughness" / "materials.json").string());
     sensor["materials"] = materials.at("materials");
@@ -335,7 +410,9 @@ class SimulateStage final : public Stage {
   const char* name() const override { return "simulate"; }
   const char* description() const override { return "render the SAR image (EGL/OpenGL)"; }
   std::vector<fs::path> inputs(const Context& c) const override {
-    return {c.out / "mesh" / "city.ply", c.out / "roughness" / "materials.json"};
+    std::vector<fs::path> in{c.out / "mesh" / "city.ply", c.out / "roughness" / "materials.json"};
+    if (c.decideDoubleBounce) in.push_back(c.out / "roughness" / ("class_" + c.band + ".tif"));
+    return in;
   }
   std::vector<fs::path> outputs(const Context& c) const override {
     return {c.out / "sar" / "image.exr", c.out / "sar" / "quicklook.png",
@@ -344,7 +421,7 @@ class SimulateStage final : public Stage {
   json options(const Context& c) const override {
     json sensor = c.scene["sensor"];
     applyAcquisition(c.acquisition, sensor);
-    return sensor;
+    return {{"sensor", sensor}, {"decide_double_bounce", c.decideDoubleBounce}};
   }
   std::string run(Context& c) override {
     const TriangleMesh mesh = readPly(c.out / "mesh" / "city.ply");
@@ -354,8 +431,14 @@ class SimulateStage final : public Stage {
     const TriangleMesh warped = warpForExactGeometry(c.acquisition, mesh);
     const SarImage image = simulate(warped, sensor, *renderer, &stats);
     writeSimulationOutputs(c.out / "sar", image, sensor, stats);
+    std::string doubleBounce;
+    if (c.decideDoubleBounce)
+      smoothGroundForDoubleBounce(c.out / "roughness" / ("class_" + c.band + ".tif"), 0.01,
+                                  &doubleBounce);
+    else
+      doubleBounce = sensor.doubleBounce ? "double bounce on" : "double bounce off";
     return concat(image.grid.rows, " x ", image.grid.cols, " pixels, ", stats.triangles,
-                  " triangles, ", c.acquisition.geometryNote);
+                  " triangles, ", c.acquisition.geometryNote, "; ", doubleBounce);
   }
 };
 
@@ -402,7 +485,8 @@ bool upToDate(const Stage& stage, const Context& c, const json& current) {
     return false;
   }
   if (previous != current) return false;
-  fs::file_time_type newestInput{};
+  // file_clock's epoch lies in the future on libstdc++: start from min(), not from zero.
+  fs::file_time_type newestInput = fs::file_time_type::min();
   for (const fs::path& p : stage.inputs(c)) newestInput = std::max(newestInput, fs::last_write_time(p, ec));
   for (const fs::path& p : stage.outputs(c)) {
     if (!fs::exists(p, ec) || fs::last_write_time(p, ec) < newestInput) return false;
@@ -417,6 +501,10 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   Context c;
   c.scene = defaultScene();
   mergeStrict(c.scene, userScene, "");
+  for (const std::string& line : applyQualityPreset(c.scene, userScene))
+    std::fprintf(stderr, "lisar run: quality %s: %s\n", c.scene["quality"].get<std::string>().c_str(),
+                 line.c_str());
+  c.decideDoubleBounce = c.scene["quality"] == "balanced" && !userSet(userScene, "sensor", "double_bounce");
   c.baseDir = baseDir;
   auto resolve = [&](const std::string& p) {
     const fs::path path(p);
@@ -429,6 +517,7 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   c.cloud = synthetic ? c.out / "synth" / "cloud.las" : resolve(input);
   if (!synthetic && !fs::exists(c.cloud)) throw Error(concat(c.cloud.string(), ": no such file"));
   c.acquisition = parseAcquisition(c.scene["acquisition"], c.scene["sensor"]);
+  parseSensor(c.scene["sensor"], "sensor");  // fail fast: a bad sensor stops before any stage
   c.band = roughnessBandFor(c.scene["sensor"]);
 
   std::vector<std::unique_ptr<Stage>> stages;

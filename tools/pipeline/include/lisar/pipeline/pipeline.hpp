@@ -32,6 +32,17 @@ namespace lisar::pipeline {
 // Every key of a scene file with its default value.
 nlohmann::json defaultScene();
 
+// Quality presets (`quality`: fast | balanced | accurate): knobs chosen from the scene's pixel
+// size and incidence, each only where the user's scene does not set it. Returns one line per
+// decision ("mesh.max_error = 0.61 m: ..."), for the run log. See docs/PIPELINE.md.
+std::vector<std::string> applyQualityPreset(nlohmann::json& scene, const nlohmann::json& userScene);
+
+// The double-bounce decision of the balanced preset: on when at least minSmoothShare of the
+// roughness cells are smooth at the sensor's band (class raster value 1), since only smooth
+// ground reflects towards walls.
+bool smoothGroundForDoubleBounce(const std::filesystem::path& classRaster, double minSmoothShare,
+                                 std::string* why);
+
 struct StageSummary {
   std::string name;
   std::string status;  // "ran", "up to date"
