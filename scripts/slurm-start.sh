@@ -54,6 +54,7 @@ JobAcctGatherType=jobacct_gather/none
 MpiDefault=none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core_Memory
+DefMemPerCPU=$((mem_mb / cpus))
 ReturnToService=2
 SchedulerType=sched/backfill
 StateSaveLocation=/var/spool/slurmctld

@@ -1,0 +1,437 @@
+// End-to-end tests of `lisar batch`: the synthetic city whole and in 2x2 tiles (DTM, roughness
+// and geocoded SAR agree, at the seams too), resuming, a failing tile, real tiles, Slurm.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "lisar/core/error.hpp"
+#include "lisar/core/raster.hpp"
+#include "lisar/lidar/io.hpp"
+#include "test_support.hpp"
+
+namespace lisar {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+void writeJson(const fs::path& path, const json& j) { std::ofstream(path) << j.dump(2); }
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// The scene of every run: no speckle, so that whole and tiled SAR images compare pixel by pixel
+// (ground: auto, i.e. the synthetic cloud's own classes; SMRF depends on the extent it sees
+// even far from any seam, see docs/notes/issue-9.md).
+json cityScene() { return {{"sensor", {{"speckle", false}}}}; }
+
+// A single-node Slurm (scripts/slurm-start.sh) runs the array and the dependent mosaic job.
+bool slurmUp(std::string* why) {
+  if (std::system("command -v sinfo >/dev/null 2>&1") != 0) return *why = "sinfo not found", false;
+  if (std::system("timeout 5 sinfo -h -N -o %t 2>/dev/null | grep -qE 'idle|mix|alloc'") != 0)
+    return *why = "no Slurm node is up (scripts/slurm-start.sh starts one)", false;
+  return true;
+}
+
+// Submits `lisar batch --slurm` and waits (bounded) until the mosaic job has left the queue.
+void runOnSlurm(const std::string& args, const fs::path& out) {
+  const auto r = test::runLisar("batch --slurm " + args + " -o " + out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  const json jobs = json::parse(slurp(out / "slurm" / "jobs.json"));
+  const std::string arrayJob = jobs["array"], mosaicJob = jobs["mosaic"];
+  EXPECT_NE(r.out.find("array job " + arrayJob + " ("), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mosaic job " + mosaicJob + " (afterok:" + arrayJob + ")"),
+            std::string::npos)
+      << r.out;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(10);
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::string cmd = "timeout 5 squeue -h -j " + mosaicJob + " 2>/dev/null | grep -q .";
+    if (std::system(cmd.c_str()) != 0) break;
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+  }
+}
+
+// Shared by the tests of the suite: the city, its whole run, its 2x2 tiles and their batch.
+struct City {
+  test::TempDir dir;
+  std::vector<fs::path> tiles;
+  test::CommandResult batch, single;
+  std::string error;  // set-up failure
+};
+City* gCity = nullptr;
+
+std::string tileArgs(const std::vector<fs::path>& tiles) {
+  std::string s;
+  for (const auto& t : tiles) s += " " + t.string();
+  return s;
+}
+
+class BatchCity : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    gCity = new City;
+    City& c = *gCity;
+    const fs::path d = c.dir.path();
+    auto r = test::runLisar("synth -o " + (d / "city").string() + " --extent 200 --density 4");
+    if (r.exitCode != 0) return void(c.error = "synth: " + r.err);
+    json whole = cityScene();
+    whole["input"] = (d / "city" / "cloud.las").string();
+    whole["output"] = (d / "whole").string();
+    writeJson(d / "whole.json", whole);
+    r = test::runLisar("run " + (d / "whole.json").string());
+    if (r.exitCode != 0) return void(c.error = "whole run: " + r.err);
+    r = test::runLisar("batch --split-input " + (d / "city" / "cloud.las").string() +
+                       " --split 2 --split-align 10 -o " + (d / "tiles").string());
+    if (r.exitCode != 0) return void(c.error = "split: " + r.err);
+    std::istringstream lines(r.out);
+    for (std::string line; std::getline(lines, line);) c.tiles.push_back(line);
+    writeJson(d / "scene.json", cityScene());
+    c.batch = test::runLisar("batch " + (d / "scene.json").string() + tileArgs(c.tiles) +
+                             " -o " + (d / "batch").string() + " --jobs 2");
+    // The whole city as one tile: the same radar lattice as the tiles, for the SAR comparison.
+    c.single = test::runLisar("batch " + (d / "scene.json").string() + " " +
+                              (d / "city" / "cloud.las").string() + " -o " + (d / "single").string());
+  }
+  static void TearDownTestSuite() {
+    delete gCity;
+    gCity = nullptr;
+  }
+  void SetUp() override {
+    ASSERT_TRUE(gCity->error.empty()) << gCity->error;
+    ASSERT_EQ(gCity->tiles.size(), 4u);
+    ASSERT_EQ(gCity->batch.exitCode, 0) << gCity->batch.out << gCity->batch.err;
+    ASSERT_EQ(gCity->single.exitCode, 0) << gCity->single.out << gCity->single.err;
+  }
+  static fs::path path(const std::string& p) { return gCity->dir / p; }
+};
+
+// Cell-by-cell comparison of a mosaic with the whole run's raster at the same world positions.
+struct Agreement {
+  std::size_t cells = 0, within = 0, seamCells = 0, seamWithin = 0, missing = 0;
+  std::vector<double> absDiff;
+  double share() const { return cells ? double(within) / cells : 0; }
+  double seamShare() const { return seamCells ? double(seamWithin) / seamCells : 0; }
+  double median() {
+    if (absDiff.empty()) return NAN;
+    std::nth_element(absDiff.begin(), absDiff.begin() + absDiff.size() / 2, absDiff.end());
+    return absDiff[absDiff.size() / 2];
+  }
+};
+
+// seamX/seamY: the tile edges (world); cells within `seamBand` of them count as seam cells.
+Agreement compare(const RasterF& whole, const RasterF& mosaic, double tolerance, double seamX,
+                  double seamY, double seamBand) {
+  Agreement a;
+  for (int row = 0; row < mosaic.rows; ++row)
+    for (int col = 0; col < mosaic.cols; ++col) {
+      const double x = mosaic.transform.worldX(col + 0.5, row + 0.5);
+      const double y = mosaic.transform.worldY(col + 0.5, row + 0.5);
+      const int wc = int(std::floor(whole.transform.colOf(x)));
+      const int wr = int(std::floor(whole.transform.rowOf(y)));
+      if (!whole.inside(wc, wr)) continue;
+      const float w = whole.at(wc, wr), m = mosaic.at(col, row);
+      if (whole.isNodata(w)) continue;
+      if (mosaic.isNodata(m)) {
+        ++a.missing;
+        continue;
+      }
+      const double diff = std::abs(double(w) - double(m));
+      const bool ok = diff <= tolerance;
+      const bool seam = std::abs(x - seamX) < seamBand || std::abs(y - seamY) < seamBand;
+      ++a.cells;
+      a.within += ok;
+      a.seamCells += seam;
+      a.seamWithin += seam && ok;
+      a.absDiff.push_back(diff);
+    }
+  return a;
+}
+
+// The synthetic city's origin is 513000, 5403000 (lisar synth's default), 200 m: seams at +100.
+constexpr double kSeamX = 513100, kSeamY = 5403100;
+
+TEST_F(BatchCity, EveryTileDoneAndTheSummarySaysSo) {
+  EXPECT_NE(gCity->batch.out.find("4 tiles: 4 done, 0 skipped (already done), 0 failed"),
+            std::string::npos)
+      << gCity->batch.out;
+  const json plan = json::parse(slurp(path("batch/batch.json")));
+  // h_max from the data: the city's buildings stand up to a few tens of metres.
+  EXPECT_GT(plan["h_max_m"].get<double>(), 5);
+  EXPECT_LT(plan["h_max_m"].get<double>(), 80);
+  EXPECT_GE(plan["buffer_m"].get<double>(),
+            plan["h_max_m"].get<double>() / std::tan(35 * M_PI / 180));
+  EXPECT_GE(plan["buffer_m"].get<double>(), 18);  // the SMRF window
+  for (const json& t : plan["tiles"]) {
+    const fs::path tile = path("batch/tiles") / t["name"].get<std::string>();
+    EXPECT_TRUE(fs::exists(tile / "DONE")) << tile;
+    EXPECT_TRUE(fs::exists(tile / "log.txt")) << tile;
+    // The buffered input holds more than the tile itself.
+    EXPECT_GT(readLasHeader(tile / "input.las").pointCount, t["points"].get<std::uint64_t>());
+  }
+  const json summary = json::parse(slurp(path("batch/summary.json")));
+  ASSERT_EQ(summary["tiles"].size(), 4u);
+  for (const json& t : summary["tiles"]) EXPECT_GT(t["peak_rss_kb"].get<long>(), 0);
+}
+
+TEST_F(BatchCity, DtmMosaicMatchesTheWholeRunAtTheSeamsToo) {
+  const RasterF whole = readRasterF(path("whole/dtm.tif"));
+  for (const char* file : {"batch/mosaic/dtm.tif", "batch/mosaic/dtm.vrt"}) {
+    const RasterF mosaic = readRasterF(path(file));
+    EXPECT_NEAR(mosaic.cols, whole.cols, 1) << file;
+    EXPECT_NEAR(mosaic.rows, whole.rows, 1) << file;
+    Agreement a = compare(whole, mosaic, 0.05, kSeamX, kSeamY, 5);
+    EXPECT_GT(a.cells, 0.95 * whole.cols * whole.rows) << file;
+    EXPECT_EQ(a.missing, 0u) << file;
+    EXPECT_GE(a.share(), 0.99) << file << ": " << a.within << " of " << a.cells;
+    EXPECT_GE(a.seamShare(), 0.99) << file << ": " << a.seamWithin << " of " << a.seamCells;
+    std::printf("[ measured ] %s: %.4f of %zu cells within 0.05 m, seams (5 m) %.4f of %zu, "
+                "median |d| %.4f m\n",
+                file, a.share(), a.cells, a.seamShare(), a.seamCells, a.median());
+  }
+}
+
+TEST_F(BatchCity, RoughnessMosaicMatchesTheWholeRun) {
+  const RasterF whole = readRasterF(path("whole/roughness/sigma_h.tif"));
+  const RasterF mosaic = readRasterF(path("batch/mosaic/sigma_h.tif"));
+  Agreement a = compare(whole, mosaic, 0.01, kSeamX, kSeamY, 10);
+  EXPECT_GT(a.cells, 0.9 * whole.cols * whole.rows);
+  EXPECT_GE(a.share(), 0.95) << a.within << " of " << a.cells;
+  EXPECT_GE(a.seamShare(), 0.95) << a.seamWithin << " of " << a.seamCells;
+  std::printf("[ measured ] sigma_h: %.4f of %zu regions within 0.01 m, seams %.4f of %zu\n",
+              a.share(), a.cells, a.seamShare(), a.seamCells);
+}
+
+TEST_F(BatchCity, GeocodedBackscatterAndMasksMatchTheWholeCityOnTheSameRadarLattice) {
+  const fs::path w = path("single/mosaic/geocoded.tif"), m = path("batch/mosaic/geocoded.tif");
+  const RasterF wholeDb = readRasterF(w, 1), mosaicDb = readRasterF(m, 1);
+  Agreement db = compare(wholeDb, mosaicDb, 1.0, kSeamX, kSeamY, 5);
+  EXPECT_GT(db.cells, 0.7 * wholeDb.cols * wholeDb.rows);
+  const double median = db.median();
+  // Cell by cell the renderer's sensor-view samples start at each mesh's own edge and the
+  // greedy TIN of a tile is not the whole city's, so single cells differ (no bias); 5 x 5 m
+  // blocks (mean linear power) agree closely.
+  EXPECT_LT(median, 0.5) << "median |d dB| per cell";
+  ASSERT_EQ(wholeDb.cols, mosaicDb.cols);
+  ASSERT_EQ(wholeDb.rows, mosaicDb.rows);
+  ASSERT_EQ(wholeDb.transform.t, mosaicDb.transform.t);
+  std::vector<double> blockDiff;
+  std::size_t seamBlocks = 0, seamBlocksWithin = 0;
+  for (int r0 = 0; r0 + 5 <= wholeDb.rows; r0 += 5)
+    for (int c0 = 0; c0 + 5 <= wholeDb.cols; c0 += 5) {
+      double pw = 0, pm = 0;
+      int n = 0;
+      for (int r = r0; r < r0 + 5; ++r)
+        for (int c = c0; c < c0 + 5; ++c) {
+          const float a = wholeDb.at(c, r), b = mosaicDb.at(c, r);
+          if (std::isnan(a) || std::isnan(b)) continue;
+          pw += std::pow(10.0, a / 10), pm += std::pow(10.0, b / 10), ++n;
+        }
+      if (n < 13) continue;
+      const double d = std::abs(10 * std::log10(pw / pm));
+      blockDiff.push_back(d);
+      const double x = wholeDb.transform.worldX(c0 + 2.5, 0), y = wholeDb.transform.worldY(0, r0 + 2.5);
+      if (std::abs(x - kSeamX) < 5 || std::abs(y - kSeamY) < 5) {
+        ++seamBlocks;
+        seamBlocksWithin += d <= 1.0;
+      }
+    }
+  ASSERT_GT(blockDiff.size(), 1000u);
+  std::sort(blockDiff.begin(), blockDiff.end());
+  const double blockMedian = blockDiff[blockDiff.size() / 2];
+  const double blockP90 = blockDiff[blockDiff.size() * 9 / 10];
+  EXPECT_LT(blockMedian, 0.25);
+  EXPECT_LT(blockP90, 1.0);
+  EXPECT_GE(double(seamBlocksWithin) / seamBlocks, 0.85) << seamBlocksWithin << " of " << seamBlocks;
+  std::printf("[ measured ] backscatter per cell: median |d| %.3f dB, %.4f within 1 dB (%zu cells),"
+              " seams %.4f; 5 m blocks: median %.3f dB, p90 %.3f dB, seam blocks within 1 dB "
+              "%.4f of %zu\n",
+              median, db.share(), db.cells, db.seamShare(), blockMedian, blockP90,
+              double(seamBlocksWithin) / seamBlocks, seamBlocks);
+  for (int band : {2, 3}) {
+    const RasterF whole = readRasterF(w, band), mosaic = readRasterF(m, band);
+    // Masks: share > 0.5 on both sides or on neither.
+    std::size_t cells = 0, agree = 0;
+    for (int row = 0; row < mosaic.rows; ++row)
+      for (int col = 0; col < mosaic.cols; ++col) {
+        const int wc = int(std::floor(whole.transform.colOf(mosaic.transform.worldX(col + 0.5, 0))));
+        const int wr = int(std::floor(whole.transform.rowOf(mosaic.transform.worldY(0, row + 0.5))));
+        if (!whole.inside(wc, wr)) continue;
+        const float a = whole.at(wc, wr), b = mosaic.at(col, row);
+        if (std::isnan(a) || std::isnan(b)) continue;
+        ++cells;
+        agree += (a > 0.5f) == (b > 0.5f);
+      }
+    EXPECT_GT(cells, 0.8 * whole.cols * whole.rows);
+    EXPECT_GE(double(agree) / cells, 0.98) << (band == 2 ? "layover" : "shadow");
+    std::printf("[ measured ] %s mask agreement %.4f of %zu cells\n",
+                band == 2 ? "layover" : "shadow", double(agree) / cells, cells);
+  }
+}
+
+TEST_F(BatchCity, ResumesOnlyTheTileWhoseDoneMarkerIsGone) {
+  const json plan = json::parse(slurp(path("batch/batch.json")));
+  const std::string redo = plan["tiles"][1]["name"], keep = plan["tiles"][2]["name"];
+  const fs::path redoDir = path("batch/tiles") / redo;
+  const auto keptTime = fs::last_write_time(path("batch/tiles") / keep / "DONE");
+  fs::remove(redoDir / "DONE");
+  fs::remove_all(redoDir / "core");
+  const auto r = test::runLisar("batch " + path("scene.json").string() + tileArgs(gCity->tiles) +
+                                " -o " + path("batch").string() + " --jobs 2");
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("4 tiles: 1 done, 3 skipped (already done), 0 failed"), std::string::npos)
+      << r.out;
+  EXPECT_TRUE(fs::exists(redoDir / "DONE"));
+  EXPECT_TRUE(fs::exists(redoDir / "core" / "dtm.tif"));
+  EXPECT_EQ(fs::last_write_time(path("batch/tiles") / keep / "DONE"), keptTime);
+  // The same folder with other tiles is refused rather than mixed.
+  const auto other = test::runLisar("batch " + path("scene.json").string() + " " +
+                                    gCity->tiles[0].string() + " -o " + path("batch").string());
+  EXPECT_EQ(other.exitCode, 1);
+  EXPECT_NE(other.err.find("holds a batch of another scene or other tiles"), std::string::npos)
+      << other.err;
+}
+
+TEST_F(BatchCity, AFailingTileIsReportedTheOthersFinishAndTheExitIsNonZero) {
+  // A LAS whose header promises more points than the file holds.
+  const std::string good = slurp(gCity->tiles[0]);
+  std::ofstream(path("corrupt.las"), std::ios::binary) << good.substr(0, good.size() / 2);
+  const auto r = test::runLisar("batch " + path("scene.json").string() + " " +
+                                gCity->tiles[0].string() + " " + path("corrupt.las").string() +
+                                " -o " + path("failing").string());
+  EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
+  EXPECT_NE(r.out.find("2 tiles: 1 done, 0 skipped (already done), 1 failed"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("tile corrupt ("), std::string::npos) << r.out;  // the failure names it
+  EXPECT_NE(r.err.find("corrupt.las"), std::string::npos) << r.err;
+  const std::string goodName = gCity->tiles[0].stem().string();
+  EXPECT_TRUE(fs::exists(path("failing/tiles") / goodName / "DONE"));
+  EXPECT_FALSE(fs::exists(path("failing/tiles/corrupt/DONE")));
+  EXPECT_TRUE(fs::exists(path("failing/mosaic/dtm.tif")));  // the finished tile is mosaicked
+}
+
+TEST_F(BatchCity, SlurmArrayGivesTheSameMosaicAsTheLocalBatch) {
+  std::string why;
+  if (!slurmUp(&why)) GTEST_SKIP() << "Slurm test skipped: " << why;
+  runOnSlurm(path("scene.json").string() + tileArgs(gCity->tiles), path("slurm"));
+  for (const auto& t : gCity->tiles)
+    EXPECT_TRUE(fs::exists(path("slurm/tiles") / t.stem() / "DONE"))
+        << slurp(path("slurm/slurm/tile-0.log"));
+  ASSERT_TRUE(fs::exists(path("slurm/mosaic/dtm.tif"))) << slurp(path("slurm/slurm/mosaic.log"));
+  // The same per-tile command on the same tiles: the same numbers, cell for cell.
+  for (const char* product : {"dtm.tif", "geocoded.tif"}) {
+    const RasterF local = readRasterF(path("batch/mosaic") / product);
+    const RasterF slurm = readRasterF(path("slurm/mosaic") / product);
+    ASSERT_EQ(local.cols, slurm.cols);
+    ASSERT_EQ(local.rows, slurm.rows);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < local.values.size(); ++i)
+      differ += !(local.values[i] == slurm.values[i] ||
+                  (std::isnan(local.values[i]) && std::isnan(slurm.values[i])));
+    EXPECT_EQ(differ, 0u) << product;
+  }
+}
+
+TEST(Batch, CommandLineErrors) {
+  test::TempDir dir;
+  auto r = test::runLisar("batch -o " + (dir / "o").string());
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_NE(r.err.find("batch: a scene file and at least one tile are needed"), std::string::npos)
+      << r.err;
+  r = test::runLisar("batch --bogus -o x");
+  EXPECT_NE(r.exitCode, 0);
+  EXPECT_NE(r.err.find("--bogus"), std::string::npos) << r.err;
+  r = test::runLisar("batch --tile-index 0 -o " + (dir / "none").string());
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_NE(r.err.find("batch.json: no batch plan"), std::string::npos) << r.err;
+}
+
+// The four real tiles (UTM 17N, 100 m each).
+std::vector<fs::path> realTiles(const fs::path& data) {
+  std::vector<fs::path> tiles;
+  for (int i = 0; i < 4; ++i) tiles.push_back(data / "las" / concat("mock_collection_", i, ".las"));
+  return tiles;
+}
+
+// The mosaic covers the union of the tiles' cores, without holes along the seams.
+void expectSeamlessRealMosaic(const fs::path& out) {
+  const json plan = json::parse(slurp(out / "batch.json"));
+  double minX = INFINITY, maxX = -INFINITY, minY = INFINITY, maxY = -INFINITY;
+  for (const json& t : plan["tiles"]) {
+    minX = std::min(minX, t["core"][0].get<double>());
+    minY = std::min(minY, t["core"][1].get<double>());
+    maxX = std::max(maxX, t["core"][2].get<double>());
+    maxY = std::max(maxY, t["core"][3].get<double>());
+  }
+  const RasterF dtm = readRasterF(out / "mosaic" / "dtm.tif");
+  EXPECT_DOUBLE_EQ(dtm.transform.t[0], minX);
+  EXPECT_DOUBLE_EQ(dtm.transform.t[3], maxY);
+  EXPECT_NEAR(dtm.cols * dtm.transform.cellWidth(), maxX - minX, 1e-6);
+  EXPECT_NEAR(dtm.rows * dtm.transform.cellHeight(), maxY - minY, 1e-6);
+  // The sparse real tiles leave nodata along the collection's outer edge (outside the ground
+  // points' hull), never along the inner seams.
+  std::vector<double> seamsX, seamsY;
+  for (const json& t : plan["tiles"]) {
+    if (t["core"][2].get<double>() < maxX) seamsX.push_back(t["core"][2]);
+    if (t["core"][3].get<double>() < maxY) seamsY.push_back(t["core"][3]);
+  }
+  ASSERT_FALSE(seamsX.empty());
+  ASSERT_FALSE(seamsY.empty());
+  std::size_t holes = 0, seamCells = 0, seamHoles = 0;
+  for (int row = 0; row < dtm.rows; ++row)
+    for (int col = 0; col < dtm.cols; ++col) {
+      const double x = dtm.transform.worldX(col + 0.5, 0), y = dtm.transform.worldY(0, row + 0.5);
+      const bool hole = dtm.isNodata(dtm.at(col, row));
+      holes += hole;
+      if (x - minX < 10 || maxX - x < 10 || y - minY < 10 || maxY - y < 10) continue;
+      bool seam = false;
+      for (double sx : seamsX) seam |= std::abs(x - sx) < 3;
+      for (double sy : seamsY) seam |= std::abs(y - sy) < 3;
+      seamCells += seam;
+      seamHoles += seam && hole;
+    }
+  EXPECT_GT(seamCells, 0u);
+  EXPECT_EQ(seamHoles, 0u) << "of " << seamCells << " cells along the seams";
+  EXPECT_LT(double(holes) / dtm.values.size(), 0.1) << holes << " nodata cells";
+  EXPECT_NE(dtm.crsWkt.find("17N"), std::string::npos);
+}
+
+TEST(BatchRealData, FourMockCollectionTilesLocally) {
+  LISAR_REQUIRE_DATA(data);
+  test::TempDir dir;
+  writeJson(dir / "scene.json", json::object());
+  const auto r = test::runLisar("batch " + (dir / "scene.json").string() +
+                                tileArgs(realTiles(data)) + " -o " + (dir / "out").string() +
+                                " --jobs 2");
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("4 tiles: 4 done"), std::string::npos) << r.out;
+  expectSeamlessRealMosaic(dir / "out");
+}
+
+TEST(BatchSlurm, RealTilesThroughAnArrayJobAndADependentMosaic) {
+  LISAR_REQUIRE_DATA(data);
+  std::string why;
+  if (!slurmUp(&why)) GTEST_SKIP() << "Slurm test skipped: " << why;
+  test::TempDir dir;
+  writeJson(dir / "scene.json", json::object());
+  runOnSlurm((dir / "scene.json").string() + tileArgs(realTiles(data)), dir / "out");
+  for (int i = 0; i < 4; ++i)
+    EXPECT_TRUE(fs::exists(dir / "out" / "tiles" / concat("mock_collection_", i) / "DONE"))
+        << slurp(dir / "out" / "slurm" / concat("tile-", i, ".log"));
+  ASSERT_TRUE(fs::exists(dir / "out" / "mosaic" / "dtm.tif"))
+      << slurp(dir / "out" / "slurm" / "mosaic.log");
+  expectSeamlessRealMosaic(dir / "out");
+}
+
+}  // namespace
+}  // namespace lisar
