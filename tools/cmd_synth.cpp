@@ -21,8 +21,8 @@ void parseOrigin(const std::string& text, lisar::SynthOptions& o) {
   double e = 0, n = 0;
   char comma = 0;
   if (!(in >> e >> comma >> n) || comma != ',' || !(in >> std::ws).eof())
-    throw lisar::Error(lisar::concat("synth: --origin '", text,
-                                     "': expected EASTING,NORTHING in metres (e.g. 513000,5403000)"));
+    throw lisar::Error(lisar::concat(
+        "synth: --origin '", text, "': expected EASTING,NORTHING in metres (e.g. 513000,5403000)"));
   o.originE = e;
   o.originN = n;
 }

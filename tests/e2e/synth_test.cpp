@@ -27,8 +27,8 @@ TEST(SynthCommand, WritesTheContractFiles) {
     EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
   LasHeaderInfo header;
   std::uint64_t points = 0;
-  readLasChunked(out / "cloud.las", 50000, [&](const PointCloud& c) { points += c.size(); }, {},
-                 &header);
+  readLasChunked(
+      out / "cloud.las", 50000, [&](const PointCloud& c) { points += c.size(); }, {}, &header);
   EXPECT_EQ(header.pointCount, points);
   EXPECT_GT(points, 20000u);  // ~1 pulse/m^2 over 150 m x 150 m
   EXPECT_GE(header.min[0], 513000.0);

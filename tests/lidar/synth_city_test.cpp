@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "lisar/core/error.hpp"
@@ -208,6 +209,8 @@ TEST(SynthCity, MultipleReturnsInTheForestNoneOnRoofs) {
       roofMulti += n > 1;
     }
   }
+  std::printf("forest: %zu pulses, %.1f%% multi-return; roofs: %zu pulses, %.2f%% multi-return\n",
+              forest, 100.0 * forestMulti / forest, roof, 100.0 * roofMulti / roof);
   ASSERT_GT(forest, 5000u);
   ASSERT_GT(roof, 20000u);
   EXPECT_GT(double(forestMulti) / forest, 0.5);
@@ -245,15 +248,18 @@ TEST(SynthCity, RegionSpreadMatchesRoughnessAndNoise) {
     a.cos2 += c * c;  // range noise projects on the vertical by cos(scan angle)
   }
   int tested = 0;
+  double worst = 0;
   for (const auto& [id, a] : acc) {
     if (a.n < 400) continue;
     const SynthRegion& r = city.region(id);
     const double mean = a.s / a.n, sd = std::sqrt(a.s2 / a.n - mean * mean);
     const double expected = std::sqrt(r.roughness * r.roughness + noise * noise * a.cos2 / a.n);
     EXPECT_NEAR(sd / expected, 1.0, 0.1) << r.name << ": sd " << sd << " expected " << expected;
+    worst = std::max(worst, std::abs(sd / expected - 1.0));
     EXPECT_NEAR(mean, 0.0, 0.1 * expected) << r.name;  // crops: the surface includes the offset
     ++tested;
   }
+  std::printf("%d regions: measured / expected spread within %.1f%%\n", tested, 100 * worst);
   EXPECT_GE(tested, 15);
 }
 
@@ -294,7 +300,8 @@ TEST(SynthCity, BadOptionsAreErrorsNamingTheOption) {
   EXPECT_EQ(message(o), "synth: --density must be in (0, 100] pulses/m^2 (got nan)");
   o = {};
   o.crs = "EPSG:4326";
-  EXPECT_EQ(message(o), "synth: --crs EPSG:4326: the synthetic city needs a projected CRS in metres");
+  EXPECT_EQ(message(o),
+            "synth: --crs EPSG:4326: the synthetic city needs a projected CRS in metres");
   o = {};
   o.extent = 3000;
   o.density = 30;

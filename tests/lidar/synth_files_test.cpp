@@ -26,9 +26,10 @@ std::string slurp(const fs::path& p) {
   return s.str();
 }
 
-const char* const kFiles[] = {"cloud.las",          "truth/dtm.tif",        "truth/dsm.tif",
-                              "truth/regions.tif",  "truth/regions.csv",    "truth/materials.csv",
-                              "truth/buildings.geojson", "truth/scene.ply", "truth/synth.json"};
+const char* const kFiles[] = {
+    "cloud.las",         "truth/dtm.tif",       "truth/dsm.tif",           "truth/regions.tif",
+    "truth/regions.csv", "truth/materials.csv", "truth/buildings.geojson", "truth/scene.ply",
+    "truth/synth.json"};
 
 SynthOptions fileCity() {
   SynthOptions o;
@@ -103,7 +104,8 @@ TEST(SynthFiles, LasReadsBackAsTheScannedCloudInRealCoordinates) {
     ASSERT_EQ(region->values[i], w.memory.extra[0].values[i]);
   }
   LasHeaderInfo header;
-  readLasChunked(w.dir / "cloud.las", 100000, [](const PointCloud&) {}, {}, &header);
+  readLasChunked(
+      w.dir / "cloud.las", 100000, [](const PointCloud&) {}, {}, &header);
   EXPECT_EQ(header.versionMinor, 4);
   EXPECT_EQ(header.offset[0], 513000.0);
   EXPECT_EQ(header.offset[1], 5403000.0);

@@ -64,8 +64,8 @@ struct LasStream::Impl {
     if (!extraLayout.empty()) {
       std::string payload(extraLayout.size() * las::kExtraBytesDescriptorSize, '\0');
       for (std::size_t d = 0; d < extraLayout.size(); ++d) {
-        auto* p = reinterpret_cast<unsigned char*>(payload.data()) +
-                  d * las::kExtraBytesDescriptorSize;
+        auto* p =
+            reinterpret_cast<unsigned char*>(payload.data()) + d * las::kExtraBytesDescriptorSize;
         p[las::eb::kDataType] = extraLayout[d].lasType;
         las::putFixedString(p + las::eb::kName, 32, extraLayout[d].name);
         las::putFixedString(p + las::eb::kDescription, 32, extraLayout[d].description);
@@ -153,8 +153,8 @@ void LasStream::append(const PointCloud& c) {
     p[16] = c.classification[i];
     p[17] = c.userData[i];
     las::store<std::int16_t>(
-        p + 18, static_cast<std::int16_t>(std::nearbyint(c.scanAngleDeg[i] /
-                                                         las::kExtendedScanAngleStep)));
+        p + 18,
+        static_cast<std::int16_t>(std::nearbyint(c.scanAngleDeg[i] / las::kExtendedScanAngleStep)));
     las::store<std::uint16_t>(p + 20, c.pointSourceId[i]);
     las::store<double>(p + 22, c.gpsTime[i]);
     int offset = las::kPointFormatSize[kPointFormat];

@@ -23,13 +23,23 @@ double smoothstep(double s) {
 
 // Land uses; every run of nine blocks (shuffled by the seed) gets one of each, so a 3x3 city
 // (the default 300 m) holds all of them.
-enum Use { kHouses, kHousesMixed, kLBlock, kCourtyard, kTower, kPark, kForest, kMeadowMound, kCrop };
+enum Use {
+  kHouses,
+  kHousesMixed,
+  kLBlock,
+  kCourtyard,
+  kTower,
+  kPark,
+  kForest,
+  kMeadowMound,
+  kCrop
+};
 constexpr int kUseCount = 9;
 
 const SynthMaterialInfo kMaterials[kSynthMaterialCount] = {
-    {"bare_soil", 2, 0.25},    {"asphalt", 11, 0.08},  {"lawn", 2, 0.45},
-    {"meadow", 3, 0.40},       {"forest_floor", 2, 0.20}, {"water", 9, 0.03},
-    {"roof_flat", 6, 0.20},    {"roof_tiles", 6, 0.30}, {"wall", 6, 0.35},
+    {"bare_soil", 2, 0.25}, {"asphalt", 11, 0.08},     {"lawn", 2, 0.45},
+    {"meadow", 3, 0.40},    {"forest_floor", 2, 0.20}, {"water", 9, 0.03},
+    {"roof_flat", 6, 0.20}, {"roof_tiles", 6, 0.30},   {"wall", 6, 0.35},
     {"foliage", 5, 0.50}};
 
 struct ClassOf {
@@ -38,14 +48,20 @@ struct ClassOf {
 };
 ClassOf classOf(SynthMaterial m) {
   switch (m) {
-    case SynthMaterial::Asphalt: return {"road", 11};
-    case SynthMaterial::Meadow: return {"low_vegetation", 3};
-    case SynthMaterial::Water: return {"water", 9};
+    case SynthMaterial::Asphalt:
+      return {"road", 11};
+    case SynthMaterial::Meadow:
+      return {"low_vegetation", 3};
+    case SynthMaterial::Water:
+      return {"water", 9};
     case SynthMaterial::RoofFlat:
     case SynthMaterial::RoofTiles:
-    case SynthMaterial::Wall: return {"building", 6};
-    case SynthMaterial::Foliage: return {"high_vegetation", 5};
-    default: return {"ground", 2};
+    case SynthMaterial::Wall:
+      return {"building", 6};
+    case SynthMaterial::Foliage:
+      return {"high_vegetation", 5};
+    default:
+      return {"ground", 2};
   }
 }
 
@@ -156,8 +172,8 @@ class Layout {
   // Registers a building from its pieces (frame coordinates) and footprint rings.
   int addBuilding(const std::string& kind, const std::string& roof, const synth::Frame& frame,
                   const std::vector<RectPiece>& rects,
-                  const std::vector<std::vector<std::array<double, 2>>>& localRings,
-                  double groundZ, double eaveZ, double topZ, double pitchDeg) {
+                  const std::vector<std::vector<std::array<double, 2>>>& localRings, double groundZ,
+                  double eaveZ, double topZ, double pitchDeg) {
     const bool tiles = roof != "flat";
     const double sigma = tiles ? rng_.uniform(0.02, 0.05) : rng_.uniform(0.01, 0.03);
     const int bIndex = int(s_.buildings.size());
@@ -232,8 +248,8 @@ class Layout {
         topZ = eaveZ + std::min(hu, hv) * t;
       }
     }
-    addBuilding(kind, roof, f, {p}, {{{-hu, -hv}, {hu, -hv}, {hu, hv}, {-hu, hv}}}, groundZ,
-                eaveZ, topZ, pitchDeg);
+    addBuilding(kind, roof, f, {p}, {{{-hu, -hv}, {hu, -hv}, {hu, hv}, {-hu, hv}}}, groundZ, eaveZ,
+                topZ, pitchDeg);
   }
 
   // A flat-roofed building of several rectangles sharing one roof height.
@@ -261,8 +277,8 @@ class Layout {
   // A group of `count` trees around (cx, cy) within `radius` (crowns stay inside radius + 3.5).
   void addTreeGroup(int block, int group, double cx, double cy, double radius, int count) {
     const SynthRegion& base = s_.regions[s_.blocks[block].baseRegion - 1];
-    const int region = addCanopyRegion(concat("trees_b", block + 1, "_", group), base.material,
-                                       base.roughness);
+    const int region =
+        addCanopyRegion(concat("trees_b", block + 1, "_", group), base.material, base.roughness);
     for (int k = 0; k < count; ++k) {
       const double r = radius * std::sqrt(rng_.uniform()), a = rng_.uniform(0, 2 * M_PI);
       addTree(region, cx + r * std::cos(a), cy + r * std::sin(a), rng_.uniform(2.2, 3.5),
@@ -308,14 +324,13 @@ void Layout::fillBlock(int index) {
           const double angle = (rng_.integer(0, 1) ? 0.0 : M_PI / 2) + rng_.uniform(-3, 3) * kDeg;
           const std::string roof = roofFor(b.use);
           const double eave = roof == "flat" ? rng_.uniform(6, 10) : rng_.uniform(5, 7);
-          addRectBuilding("house", roof, lx + rng_.uniform(-0.5, 0.5),
-                          ly + rng_.uniform(-0.5, 0.5), angle, std::max(length, width),
-                          std::min(length, width), eave, rng_.uniform(30, 45));
+          addRectBuilding("house", roof, lx + rng_.uniform(-0.5, 0.5), ly + rng_.uniform(-0.5, 0.5),
+                          angle, std::max(length, width), std::min(length, width), eave,
+                          rng_.uniform(30, 45));
           if (lw >= 20 && lh >= 20 && rng_.uniform() < 0.5) {
             const double sx = rng_.integer(0, 1) ? 1 : -1, sy = rng_.integer(0, 1) ? 1 : -1;
-            addRectBuilding("shed", "flat", lx + sx * (lw / 2 - 3.2), ly + sy * (lh / 2 - 3.2),
-                            0.0, rng_.uniform(3, 4), rng_.uniform(2.5, 3.5), rng_.uniform(2.3, 3.2),
-                            0);
+            addRectBuilding("shed", "flat", lx + sx * (lw / 2 - 3.2), ly + sy * (lh / 2 - 3.2), 0.0,
+                            rng_.uniform(3, 4), rng_.uniform(2.5, 3.5), rng_.uniform(2.3, 3.2), 0);
           }
         }
       break;
@@ -386,8 +401,8 @@ void Layout::fillBlock(int index) {
       const double gx[4] = {-1, 1, 1, -1}, gy[4] = {-1, -1, 1, 1};
       for (int g = 0; g < 3; ++g) {
         const int corner = (quarter + g) % 4;
-        addTreeGroup(index, g + 1, cx + gx[corner] * 0.33 * w, cy + gy[corner] * 0.33 * h,
-                     0.08 * m, rng_.integer(3, 6));
+        addTreeGroup(index, g + 1, cx + gx[corner] * 0.33 * w, cy + gy[corner] * 0.33 * h, 0.08 * m,
+                     rng_.integer(3, 6));
       }
       break;
     }
@@ -451,8 +466,8 @@ const SynthMaterialInfo& synthMaterialInfo(SynthMaterial material) {
 void SynthOptions::validate() const {
   auto range = [](const char* name, double v, double lo, double hi, const char* unit) {
     if (!(v >= lo && v <= hi))
-      throw Error(concat("synth: ", name, " must be in [", lo, ", ", hi, "] ", unit, " (got ", v,
-                         ")"));
+      throw Error(
+          concat("synth: ", name, " must be in [", lo, ", ", hi, "] ", unit, " (got ", v, ")"));
   };
   range("--extent", extent, 100, 3000, "m");
   if (!(density > 0 && density <= 100))
@@ -473,7 +488,8 @@ void SynthOptions::validate() const {
   range("--threads", threads, 0, 256, "");
   const double pulses = density * extent * extent;
   if (pulses > 2e8)
-    throw Error(concat("synth: ", pulses, " pulses (density x extent^2) is more than 2e8; split "
+    throw Error(concat("synth: ", pulses,
+                       " pulses (density x extent^2) is more than 2e8; split "
                        "the area into tiles with --origin"));
 }
 

@@ -161,8 +161,8 @@ void buildBins(SceneData& s) {
   }
   for (std::size_t i = 0; i < s.ponds.size(); ++i) {
     const Pond& p = s.ponds[i];
-    addBox(p.cx - p.rx, p.cx + p.rx, p.cy - p.ry, p.cy + p.ry, makeItem(kPondItem, std::uint32_t(i)),
-           p.level, true);
+    addBox(p.cx - p.rx, p.cx + p.rx, p.cy - p.ry, p.cy + p.ry,
+           makeItem(kPondItem, std::uint32_t(i)), p.level, true);
   }
   for (std::size_t i = s.patches.size(); i-- > 0;) {  // later patches take priority
     const Patch& p = s.patches[i];

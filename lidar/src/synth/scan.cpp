@@ -17,10 +17,10 @@ using synth::CrownSpan;
 using synth::SceneData;
 using synth::SolidHit;
 
-constexpr double kGpsStart = 3.0e8;    // adjusted standard GPS seconds (2019-07)
-constexpr double kTurnTime = 90.0;     // seconds between flight lines
-constexpr double kEventShare = 0.25;   // energy share returned by one partial hit in a crown
-constexpr double kStopChance = 0.12;   // chance that a partial hit blocks the rest of the beam
+constexpr double kGpsStart = 3.0e8;   // adjusted standard GPS seconds (2019-07)
+constexpr double kTurnTime = 90.0;    // seconds between flight lines
+constexpr double kEventShare = 0.25;  // energy share returned by one partial hit in a crown
+constexpr double kStopChance = 0.12;  // chance that a partial hit blocks the rest of the beam
 constexpr int kScanLinesPerChunk = 48;
 
 struct ScanPlan {
@@ -80,8 +80,8 @@ void initChunk(PointCloud& c, const Crs& crs) {
   c.extra.push_back({"region_id", "true region id (regions.csv)", 6, {}, std::nullopt});
 }
 
-void pushPoint(PointCloud& c, double x, double y, double z, std::uint16_t intensity, int rn,
-               int nr, int cls, double gps, float angle, int material, int line, int region) {
+void pushPoint(PointCloud& c, double x, double y, double z, std::uint16_t intensity, int rn, int nr,
+               int cls, double gps, float angle, int material, int line, int region) {
   c.x.push_back(x);
   c.y.push_back(y);
   c.z.push_back(z);
@@ -215,8 +215,8 @@ class Scanner {
       p.x = hx + noise * d[0], p.y = hy + noise * d[1], p.z = o[2] + t * d[2] + dz + noise * d[2];
       if (ret.kind < 0) p.cls = vegetationClass(p.z - s_.terrain(p.x, p.y));
       reflectance = synthMaterialInfo(SynthMaterial(p.material)).reflectance;
-      p.intensity = std::clamp(65535.0 * reflectance * ret.energy * (0.3 + 0.7 * cosInc), 0.0,
-                               65535.0);
+      p.intensity =
+          std::clamp(65535.0 * reflectance * ret.energy * (0.3 + 0.7 * cosInc), 0.0, 65535.0);
       if (p.x < 0 || p.x >= L || p.y < 0 || p.y >= L) continue;
       pts[kept++] = p;
     }

@@ -55,8 +55,8 @@ class Rng {
 // any area much larger than a cell is exactly 1.
 inline double latticeValue(std::uint64_t seed, std::int64_t i, std::int64_t j) {
   const std::uint64_t h = hashKey(seed, std::uint64_t(i), std::uint64_t(j));
-  const double sum = double(h & 0xffff) + double((h >> 16) & 0xffff) +
-                     double((h >> 32) & 0xffff) + double(h >> 48);
+  const double sum = double(h & 0xffff) + double((h >> 16) & 0xffff) + double((h >> 32) & 0xffff) +
+                     double(h >> 48);
   return (sum / 65535.0 - 2.0) * 1.7320508075688772;  // variance 4 * (1/12) * 3 = 1
 }
 inline constexpr double kNoiseLattice = 0.5;  // correlation length of the roughness field (m)
@@ -212,7 +212,7 @@ int threadCount(int requested);
 struct SolidHit {
   enum Kind { Terrain, Roof, Wall, Water } kind = Terrain;
   double t = 0;
-  int index = -1;          // building (roof, wall) or pond (water)
+  int index = -1;                 // building (roof, wall) or pond (water)
   double nx = 0, ny = 0, nz = 1;  // surface normal (unit, facing up/out)
 };
 struct CrownSpan {

@@ -21,8 +21,8 @@ template <class T>
 Raster<T> emptyGrid(const SceneData& s) {
   Raster<T> r(s.gridCols, s.gridRows);
   const double cell = s.options.truthCell;
-  r.transform = GeoTransform::northUp(s.options.originE, s.options.originN + s.gridRows * cell,
-                                      cell);
+  r.transform =
+      GeoTransform::northUp(s.options.originE, s.options.originN + s.gridRows * cell, cell);
   r.crsWkt = s.crs.wkt();
   return r;
 }
@@ -82,15 +82,14 @@ void meshTerrain(const SceneData& s, MeshBuilder& mb) {
       const SynthRegion& r = s.regions[id - 1];
       // Under a building the ground is hidden; it keeps the block's base material.
       const SynthRegion& ground =
-          r.className == "building" ? s.regions[s.blocks[s.blockIndexAt((i + 0.5) * cell,
-                                                                        (j + 0.5) * cell)]
-                                                    .baseRegion -
-                                                1]
-                                    : r;
-      const SynthMaterial m = ground.material == SynthMaterial::Water || ground.material ==
-                                                                             SynthMaterial::Foliage
-                                  ? ground.floorMaterial
-                                  : ground.material;
+          r.className == "building"
+              ? s.regions[s.blocks[s.blockIndexAt((i + 0.5) * cell, (j + 0.5) * cell)].baseRegion -
+                          1]
+              : r;
+      const SynthMaterial m =
+          ground.material == SynthMaterial::Water || ground.material == SynthMaterial::Foliage
+              ? ground.floorMaterial
+              : ground.material;
       const double rough = ground.floorRoughness;
       const std::uint32_t v00 = base + std::uint32_t(j * (n + 1) + i), v10 = v00 + 1,
                           v01 = v00 + std::uint32_t(n + 1), v11 = v01 + 1;
@@ -127,10 +126,10 @@ void meshBuilding(const SceneData& s, int index, MeshBuilder& mb) {
     } else {
       const double hv = 0.5 * (p.v1 - p.v0);
       const double ra = p.u0 + hv, rb = p.u1 - hv;  // ridge ends (length >= width)
-      mb.polygon({roof(p.u0, p.v0), roof(p.u1, p.v0), roof(rb, vm), roof(ra, vm)},
-                 region.material, region.roughness);
-      mb.polygon({roof(p.u1, p.v1), roof(p.u0, p.v1), roof(ra, vm), roof(rb, vm)},
-                 region.material, region.roughness);
+      mb.polygon({roof(p.u0, p.v0), roof(p.u1, p.v0), roof(rb, vm), roof(ra, vm)}, region.material,
+                 region.roughness);
+      mb.polygon({roof(p.u1, p.v1), roof(p.u0, p.v1), roof(ra, vm), roof(rb, vm)}, region.material,
+                 region.roughness);
       mb.polygon({roof(p.u0, p.v1), roof(p.u0, p.v0), roof(ra, vm)}, region.material,
                  region.roughness);
       mb.polygon({roof(p.u1, p.v0), roof(p.u1, p.v1), roof(rb, vm)}, region.material,
@@ -171,8 +170,8 @@ void meshCrown(const synth::Crown& c, double roughness, MeshBuilder& mb) {
     if (st == 1) ringStart = start;
     for (int sg = 0; sg < kSegments; ++sg) {
       const double th = 2 * M_PI * sg / kSegments;
-      mb.vertex(c.cx + c.a * std::sin(phi) * std::cos(th), c.cy + c.a * std::sin(phi) * std::sin(th),
-                c.cz + c.c * std::cos(phi));
+      mb.vertex(c.cx + c.a * std::sin(phi) * std::cos(th),
+                c.cy + c.a * std::sin(phi) * std::sin(th), c.cz + c.c * std::cos(phi));
     }
   }
   const std::uint32_t bottom = mb.vertex(c.cx, c.cy, c.cz - c.c);
@@ -229,20 +228,19 @@ std::string buildingsGeoJson(const SceneData& s) {
       coords.push_back(coords.front());  // GeoJSON rings are closed
       rings.push_back(coords);
     }
-    features.push_back(
-        {{"type", "Feature"},
-         {"properties",
-          {{"id", b.id},
-           {"region_id", b.regionId},
-           {"kind", b.kind},
-           {"roof_type", b.roofType},
-           {"ground_z", mm(b.groundZ)},
-           {"eave_z", mm(b.eaveZ)},
-           {"top_z", mm(b.topZ)},
-           {"height_m", mm(b.height())},
-           {"eave_height_m", mm(b.eaveZ - b.groundZ)},
-           {"roof_pitch_deg", mm(b.pitchDeg)}}},
-         {"geometry", {{"type", "Polygon"}, {"coordinates", rings}}}});
+    features.push_back({{"type", "Feature"},
+                        {"properties",
+                         {{"id", b.id},
+                          {"region_id", b.regionId},
+                          {"kind", b.kind},
+                          {"roof_type", b.roofType},
+                          {"ground_z", mm(b.groundZ)},
+                          {"eave_z", mm(b.eaveZ)},
+                          {"top_z", mm(b.topZ)},
+                          {"height_m", mm(b.height())},
+                          {"eave_height_m", mm(b.eaveZ - b.groundZ)},
+                          {"roof_pitch_deg", mm(b.pitchDeg)}}},
+                        {"geometry", {{"type", "Polygon"}, {"coordinates", rings}}}});
   }
   fc["features"] = features;
   return fc.dump(1) + "\n";
@@ -250,32 +248,31 @@ std::string buildingsGeoJson(const SceneData& s) {
 
 std::string synthJson(const SceneData& s, const SynthScanStats& st) {
   const SynthOptions& o = s.options;
-  nlohmann::ordered_json j = {
-      {"seed", o.seed},
-      {"extent_m", o.extent},
-      {"density_pulses_per_m2", o.density},
-      {"crs", o.crs},
-      {"origin", {o.originE, o.originN}},
-      {"base_elevation_m", o.baseElevation},
-      {"altitude_m", o.altitude},
-      {"scan_half_angle_deg", o.scanHalfAngleDeg},
-      {"overlap", o.overlap},
-      {"speed_m_per_s", o.speed},
-      {"range_noise_m", o.rangeNoise},
-      {"min_return_separation_m", o.minReturnSeparation},
-      {"max_returns", o.maxReturns},
-      {"water_dropout", o.waterDropout},
-      {"truth_cell_m", o.truthCell},
-      {"mesh_cell_m", o.meshCell},
-      {"flight_lines", st.flightLines},
-      {"line_spacing_m", st.lineSpacing},
-      {"swath_width_m", st.swathWidth},
-      {"pulses", st.pulses},
-      {"points", st.points},
-      {"multi_return_pulses", st.multiReturnPulses},
-      {"buildings", s.buildings.size()},
-      {"trees", s.crowns.size()},
-      {"regions", s.regions.size()}};
+  nlohmann::ordered_json j = {{"seed", o.seed},
+                              {"extent_m", o.extent},
+                              {"density_pulses_per_m2", o.density},
+                              {"crs", o.crs},
+                              {"origin", {o.originE, o.originN}},
+                              {"base_elevation_m", o.baseElevation},
+                              {"altitude_m", o.altitude},
+                              {"scan_half_angle_deg", o.scanHalfAngleDeg},
+                              {"overlap", o.overlap},
+                              {"speed_m_per_s", o.speed},
+                              {"range_noise_m", o.rangeNoise},
+                              {"min_return_separation_m", o.minReturnSeparation},
+                              {"max_returns", o.maxReturns},
+                              {"water_dropout", o.waterDropout},
+                              {"truth_cell_m", o.truthCell},
+                              {"mesh_cell_m", o.meshCell},
+                              {"flight_lines", st.flightLines},
+                              {"line_spacing_m", st.lineSpacing},
+                              {"swath_width_m", st.swathWidth},
+                              {"pulses", st.pulses},
+                              {"points", st.points},
+                              {"multi_return_pulses", st.multiReturnPulses},
+                              {"buildings", s.buildings.size()},
+                              {"trees", s.crowns.size()},
+                              {"regions", s.regions.size()}};
   return j.dump(1) + "\n";
 }
 
@@ -314,10 +311,11 @@ SynthScanStats writeCity(const SyntheticCity& city, const std::filesystem::path&
   writePly(truth / "scene.ply", city.mesh());
   // The cloud streams to the file chunk by chunk (bounded memory); offset = the origin, so
   // the integers are small and the same scene at another origin quantises identically.
-  synth::LasStream las(dir / "cloud.las", city.crs(),
-                       {s.options.originE, s.options.originN, 0.0}, {0.001, 0.001, 0.001},
+  synth::LasStream las(dir / "cloud.las", city.crs(), {s.options.originE, s.options.originN, 0.0},
+                       {0.001, 0.001, 0.001},
                        {{"region_id", "true region id (regions.csv)", 6, {}, std::nullopt}});
-  const SynthScanStats stats = scanCity(city, [&las](const PointCloud& chunk) { las.append(chunk); });
+  const SynthScanStats stats =
+      scanCity(city, [&las](const PointCloud& chunk) { las.append(chunk); });
   las.finish();
   writeFileAtomic(truth / "synth.json", synthJson(s, stats));
   return stats;

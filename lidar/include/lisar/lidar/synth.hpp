@@ -46,23 +46,23 @@ namespace lisar {
 // Options of `lisar synth`; defaults documented beside each.
 struct SynthOptions {
   std::uint64_t seed = 1;
-  double extent = 300.0;   // side of the square scene (m); 100..3000
-  double density = 10.0;   // mean pulses per m^2 over the scene, all flight lines together
-  std::string crs = "EPSG:32632";            // projected CRS in metres (WGS 84 / UTM 32N)
-  double originE = 513000.0;                 // real easting of the scene's south-west corner
-  double originN = 5403000.0;                // real northing of the scene's south-west corner
-  double baseElevation = 250.0;              // mean terrain height (m), Stuttgart-like
-  double altitude = 300.0;                   // flight height above baseElevation (m)
-  double scanHalfAngleDeg = 20.0;            // scan angle range +-this (degrees)
-  double overlap = 0.3;                      // side overlap of adjacent swaths (share of width)
-  double speed = 60.0;                       // aircraft ground speed (m/s)
-  double rangeNoise = 0.02;                  // 1-sigma Gaussian range noise (m)
-  double minReturnSeparation = 1.5;          // range dead zone after a return (m)
-  int maxReturns = 5;                        // returns per pulse, 1..15
-  double waterDropout = 0.2;                 // share of pulses on water that return nothing
-  double truthCell = 0.5;                    // cell of dtm/dsm/regions rasters (m)
-  double meshCell = 2.0;                     // terrain cell of scene.ply (m)
-  int threads = 0;                           // 0: all hardware threads
+  double extent = 300.0;           // side of the square scene (m); 100..3000
+  double density = 10.0;           // mean pulses per m^2 over the scene, all flight lines together
+  std::string crs = "EPSG:32632";  // projected CRS in metres (WGS 84 / UTM 32N)
+  double originE = 513000.0;       // real easting of the scene's south-west corner
+  double originN = 5403000.0;      // real northing of the scene's south-west corner
+  double baseElevation = 250.0;    // mean terrain height (m), Stuttgart-like
+  double altitude = 300.0;         // flight height above baseElevation (m)
+  double scanHalfAngleDeg = 20.0;  // scan angle range +-this (degrees)
+  double overlap = 0.3;            // side overlap of adjacent swaths (share of width)
+  double speed = 60.0;             // aircraft ground speed (m/s)
+  double rangeNoise = 0.02;        // 1-sigma Gaussian range noise (m)
+  double minReturnSeparation = 1.5;  // range dead zone after a return (m)
+  int maxReturns = 5;                // returns per pulse, 1..15
+  double waterDropout = 0.2;         // share of pulses on water that return nothing
+  double truthCell = 0.5;            // cell of dtm/dsm/regions rasters (m)
+  double meshCell = 2.0;             // terrain cell of scene.ply (m)
+  int threads = 0;                   // 0: all hardware threads
 
   // Throws lisar::Error "synth: <option> ..." for an out-of-range option.
   void validate() const;
@@ -84,8 +84,8 @@ enum class SynthMaterial : std::int32_t {
 inline constexpr int kSynthMaterialCount = 10;
 struct SynthMaterialInfo {
   const char* name;
-  int asprsClass;     // class of points on this material (foliage: 5, by height in the cloud)
-  double reflectance; // drives the LAS intensity
+  int asprsClass;      // class of points on this material (foliage: 5, by height in the cloud)
+  double reflectance;  // drives the LAS intensity
 };
 const SynthMaterialInfo& synthMaterialInfo(SynthMaterial material);
 
@@ -95,8 +95,8 @@ struct SynthRegion {
   std::string name;       // "street_x2", "lawn_b4", "building_17", "forest_b6", ...
   std::string className;  // road, ground, low_vegetation, high_vegetation, building, water
   int asprsClass = 0;
-  double roughness = 0;   // true RMS height roughness of the region's top surface (m)
-  double area = 0;        // m^2, from the region raster
+  double roughness = 0;  // true RMS height roughness of the region's top surface (m)
+  double area = 0;       // m^2, from the region raster
   SynthMaterial material = SynthMaterial::BareSoil;
   // The ground under a canopy region (equal to the region itself elsewhere).
   SynthMaterial floorMaterial = SynthMaterial::BareSoil;
@@ -153,8 +153,8 @@ SyntheticCity generateCity(const SynthOptions& options);
 
 struct SynthScanStats {
   int flightLines = 0;
-  std::uint64_t pulses = 0;        // emitted pulses (nominal footprint inside the scene)
-  std::uint64_t points = 0;        // returns kept (inside the scene)
+  std::uint64_t pulses = 0;  // emitted pulses (nominal footprint inside the scene)
+  std::uint64_t points = 0;  // returns kept (inside the scene)
   std::uint64_t multiReturnPulses = 0;
   double lineSpacing = 0, swathWidth = 0, pulsesPerLinePerM2 = 0;
 };
