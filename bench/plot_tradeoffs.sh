@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Plots bench_tradeoffs' CSV: error against time per knob (the Pareto view), PNG for docs/.
+# Usage: bench/plot_tradeoffs.sh tradeoffs.csv docs/images   (needs gnuplot: apt-get install gnuplot-nox)
+set -euo pipefail
+csv="$1"; out="${2:-docs/images}"
+mkdir -p "$out"
+scene=$(awk -F, 'NR==2{print $1}' "$csv")
+knobs=$(awk -F, 'NR>1{print $2}' "$csv" | awk '!seen[$0]++')
+plot=""
+i=1
+tmp=$(mktemp -d)
+while IFS= read -r knob; do
+  awk -F, -v k="$knob" 'NR>1 && $2==k {print $4, $5, $3}' "$csv" > "$tmp/$i.dat"
+  plot+="'$tmp/$i.dat' using 1:2 with linespoints title '$knob', '$tmp/$i.dat' using 1:2:3 with labels offset 0.8,0.6 font ',7' notitle, "
+  i=$((i + 1))
+done <<< "$knobs"
+gnuplot <<GP
+set terminal png size 1000,640 noenhanced
+set output '$out/tradeoffs_${scene}.png'
+set title 'lisar: beta0 RMSE against the reference vs. chain time ($scene)'
+set xlabel 'chain time (s)'
+set ylabel 'RMSE of beta0 (dB)'
+set key outside right
+set grid
+plot ${plot%, }
+GP
+rm -rf "$tmp"
+echo "wrote $out/tradeoffs_${scene}.png"
