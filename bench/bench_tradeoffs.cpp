@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "lisar/core/json_options.hpp"
+#include "lisar/core/progress.hpp"
 #include "lisar/core/raster.hpp"
 #include "lisar/pipeline/pipeline.hpp"
 
@@ -140,7 +141,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  setenv("LISAR_QUIET", "1", 1);
+  lisar::Progress::setQuiet(true);
   const fs::path work = fs::temp_directory_path() / "lisar_tradeoffs";
   fs::create_directories(work);
   const std::string sceneName = las.empty() ? "synthetic" : fs::path(las).stem().string();
