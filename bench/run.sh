@@ -12,3 +12,4 @@ a="${LISAR_DATA:-../shared/data}/las/autzen_trim.las"; if [ -f "$a" ]; then run 
 run bench_batch --extent 200 --extent 400
 run bench_synth 1000 10 3 2
 run bench_roughness
+run bench_tradeoffs --extent 150 --csv "${TMPDIR:-/tmp}/tradeoffs_synthetic.csv"

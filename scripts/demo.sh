@@ -4,6 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
+# ccache: paths relative to the checkout, so another clone of the same tree hits the cache.
+export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLISAR_BUILD_TESTS=OFF \
   -DLISAR_BUILD_BENCH=OFF
 cmake --build build -j"$(nproc)" --target lisar
