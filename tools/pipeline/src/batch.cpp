@@ -771,7 +771,11 @@ SlurmSubmission submitSlurm(const SlurmScripts& scripts) {
   };
   SlurmSubmission s;
   s.arrayJob = submit("", scripts.array);
-  s.mosaicJob = submit(concat("--dependency=afterok:", s.arrayJob), scripts.mosaic);
+  // A failed tile makes the dependency unsatisfiable: the mosaic job is then cancelled rather
+  // than left pending for ever (rerun `lisar batch --slurm` after fixing the tile: DONE tiles
+  // are skipped).
+  s.mosaicJob = submit(concat("--dependency=afterok:", s.arrayJob, " --kill-on-invalid-dep=yes"),
+                       scripts.mosaic);
   return s;
 }
 
