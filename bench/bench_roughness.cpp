@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -38,9 +39,15 @@ int main(int argc, char** argv) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
-  auto time = [](auto&& f) {
+  // Wall time, and process CPU time (all threads) beside it: on a shared, oversubscribed machine
+  // the CPU time says what the code costs.
+  std::vector<double> cpu1, cpu2;
+  double lastCpu = 0;
+  auto time = [&](auto&& f) {
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     f();
+    lastCpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   std::vector<double> base, grid1, grid2;
@@ -60,18 +67,21 @@ int main(int argc, char** argv) {
       o.threads = threads;
       const double t = time([&] { sink += roughness::estimateRoughness(cloud, &dtm, o).stats.size(); });
       (threads == 1 ? grid1 : grid2).push_back(t);
+      (threads == 1 ? cpu1 : cpu2).push_back(lastCpu);
     }
   }
   std::printf("roughness, grid:10, %zu points (%.0f m square, 10 pts/m^2, 20%% two-return pulses)\n",
               n, extent);
-  std::printf("%-34s %10s %14s %8s\n", "case", "median s", "Mpoints/s", "ratio");
+  std::printf("%-34s %10s %14s %8s %10s %16s\n", "case", "median s", "Mpoints/s", "ratio",
+              "CPU s", "Mpoints/CPU-s");
   const double b = median(base);
-  auto row = [&](const char* name, double t) {
-    std::printf("%-34s %10.3f %14.2f %8.2f\n", name, t, double(n) / t / 1e6, t / b);
+  auto row = [&](const char* name, double t, double cpu) {
+    std::printf("%-34s %10.3f %14.2f %8.2f %10.3f %16.2f\n", name, t, double(n) / t / 1e6, t / b,
+                cpu, cpu > 0 ? double(n) / cpu / 1e6 : 0.0);
   };
-  row("baseline: cell + sum z, 1 thread", b);
-  row("estimateRoughness, 1 thread", median(grid1));
-  row("estimateRoughness, 2 threads", median(grid2));
+  row("baseline: cell + sum z, 1 thread", b, 0);
+  row("estimateRoughness, 1 thread", median(grid1), median(cpu1));
+  row("estimateRoughness, 2 threads", median(grid2), median(cpu2));
   std::printf("(sink %g)\n", sink);
   return 0;
 }

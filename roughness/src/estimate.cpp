@@ -288,9 +288,11 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
   SurfaceFit out;
   const std::size_t n = h.size();
   if (n == 0) return out;
-  const PlaneFit whole = fitPlaneResiduals(x, y, h);
-  out.mean = whole.mean;
-  out.slopeDeg = whole.slopeDeg;
+  if (tileM > 0) {
+    const PlaneFit whole = fitPlaneResiduals(x, y, h);
+    out.mean = whole.mean;
+    out.slopeDeg = whole.slopeDeg;
+  }
   std::vector<std::uint32_t> active(n);
   std::iota(active.begin(), active.end(), 0u);
   std::vector<double> gx, gy, gh, gr, residuals, work;
@@ -319,12 +321,17 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
       while (b < keyed.size() && keyed[b].first == keyed[a].first) ++b;
       if (b - a >= 4 || tileM <= 0) {
         gx.clear(), gy.clear(), gh.clear();
+        const bool copy = !(tileM <= 0 && round == 0);
         for (std::size_t k = a; k < b; ++k) {
           const std::uint32_t i = keyed[k].second;
-          gx.push_back(x[i]), gy.push_back(y[i]), gh.push_back(h[i]);
+          if (copy) gx.push_back(x[i]), gy.push_back(y[i]), gh.push_back(h[i]);
           used.push_back(i);
         }
-        const PlaneFit fit = fitPlaneResiduals(gx, gy, gh, &gr);
+        // One plane per region, first round: fit the input directly (no copy).
+        const bool direct = tileM <= 0 && round == 0;
+        const PlaneFit fit = direct ? fitPlaneResiduals(x, y, h, &gr)
+                                    : fitPlaneResiduals(gx, gy, gh, &gr);
+        if (direct) out.mean = fit.mean, out.slopeDeg = fit.slopeDeg;
         for (double r : gr) residuals.push_back(r), ssr += r * r;
         dof += double(gr.size()) - std::min<double>(double(gr.size()), fit.parameters);
       }
