@@ -26,6 +26,8 @@
 //   area_m2               x-y bounding-box area in m^2 (null when degenerate or geographic)
 //   density_per_m2        point_count / area_m2 (null likewise)
 //   extra_dimensions      names of the LAS extra-bytes (or other PCD/PLY) dimensions
+//   points_outside_header_bounds  LAS points beyond the header bounds (+- half a scale step)
+//   bad_return_numbers    points with return number 0 or above their number of returns
 //   system_id, generating_software, creation_day, creation_year   (LAS only, else null)
 // Every reading error exits 1 with "lisar: <path>: <problem>" on stderr.
 #include <nlohmann/json.hpp>
@@ -106,6 +108,8 @@ json toJson(const lisar::CloudSummary& s) {
   j["area_m2"] = s.areaM2 ? json(*s.areaM2) : json(nullptr);
   j["density_per_m2"] = s.densityPerM2 ? json(*s.densityPerM2) : json(nullptr);
   j["extra_dimensions"] = s.extraDimensions;
+  j["points_outside_header_bounds"] = s.outsideHeaderBounds;
+  j["bad_return_numbers"] = s.badReturnNumbers;
   return j;
 }
 
@@ -156,6 +160,13 @@ void printText(const lisar::CloudSummary& s) {
   printHistogram("return numbers:", s.returnNumbers);
   printHistogram("num. of returns:", s.numberOfReturns);
   printHistogram("classes:", s.classes);
+  if (s.outsideHeaderBounds)
+    std::printf("warning:         %llu points lie outside the header bounds\n",
+                static_cast<unsigned long long>(s.outsideHeaderBounds));
+  if (s.badReturnNumbers)
+    std::printf("warning:         %llu points have return number 0 or above their number of "
+                "returns\n",
+                static_cast<unsigned long long>(s.badReturnNumbers));
   if (!s.extraDimensions.empty()) {
     std::printf("extra dims:     ");
     for (const auto& name : s.extraDimensions) std::printf(" %s", name.c_str());

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <string_view>
@@ -21,6 +22,7 @@ struct Accumulator {
   // Counts per byte value in flat arrays (a map lookup per point would dominate).
   std::array<std::uint64_t, 256> rn{}, nr{}, cls{};
   bool anyReturns = false, anyClasses = false, anyGps = false;
+  const LasHeaderInfo* header = nullptr;  // for the outside-bounds count
 
   void add(const PointCloud& c) {
     const std::vector<double>* axes[3] = {&c.x, &c.y, &c.z};
@@ -36,6 +38,19 @@ struct Accumulator {
     }
     if (!c.numberOfReturns.empty())
       for (auto v : c.numberOfReturns) ++nr[v];
+    if (c.hasReturns())
+      for (std::size_t i = 0; i < c.size(); ++i)
+        s.badReturnNumbers += c.returnNumber[i] == 0 || c.returnNumber[i] > c.numberOfReturns[i];
+    if (header) {
+      double lo3[3], hi3[3];
+      for (int a = 0; a < 3; ++a) {
+        lo3[a] = header->min[a] - 0.5 * std::abs(header->scale[a]);
+        hi3[a] = header->max[a] + 0.5 * std::abs(header->scale[a]);
+      }
+      for (std::size_t i = 0; i < c.size(); ++i)
+        s.outsideHeaderBounds += c.x[i] < lo3[0] || c.x[i] > hi3[0] || c.y[i] < lo3[1] ||
+                                 c.y[i] > hi3[1] || c.z[i] < lo3[2] || c.z[i] > hi3[2];
+    }
     if (!c.classification.empty()) {
       anyClasses = true;
       for (auto v : c.classification) ++cls[v];
@@ -95,7 +110,8 @@ CloudSummary summarizePointCloud(const std::filesystem::path& path, const ReadOp
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   if (ext != ".laz" && startsWithLasf(path)) {
-    LasHeaderInfo header;
+    LasHeaderInfo header = readLasHeader(path, options);
+    acc.header = &header;
     bool crsSeen = false;
     readLasChunked(path, kSummaryChunk, [&](const PointCloud& chunk) {
       if (!crsSeen) {
@@ -107,8 +123,7 @@ CloudSummary summarizePointCloud(const std::filesystem::path& path, const ReadOp
     s.format = "LAS";
     s.crsSource = header.crsSource;
     if (!crsSeen) {  // no points: the CRS still comes from the header records
-      PointCloud none = readPointCloud(path, options);
-      s.crs = none.crs;
+      s.crs = readPointCloud(path, options).crs;
     }
     s.lasHeader = header;
   } else {

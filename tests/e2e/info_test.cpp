@@ -2,6 +2,7 @@
 // vertical_units}), histograms, bounds in native units and metres, and errors naming the file.
 #include <nlohmann/json.hpp>
 
+#include <cstring>
 #include <fstream>
 
 #include "lisar/lidar/io.hpp"
@@ -64,6 +65,8 @@ TEST(InfoE2e, JsonContractAndClosedFormSummary) {
   EXPECT_NEAR(j["area_m2"].get<double>(), area, 1e-9);
   EXPECT_NEAR(j["density_per_m2"].get<double>(), 6 / area, 1e-12);
   EXPECT_EQ(j["header_points_by_return"][0], 5);
+  EXPECT_EQ(j["points_outside_header_bounds"], 0);
+  EXPECT_EQ(j["bad_return_numbers"], 0);
 }
 
 TEST(InfoE2e, TextOutputShowsNativeAndMetreBounds) {
@@ -139,6 +142,33 @@ TEST(InfoE2e, ReadingErrorsExitNonZeroNamingTheFile) {
   EXPECT_NE(r.err.find("laszip -i in.laz -o out.las"), std::string::npos) << r.err;
   EXPECT_NE(runLisar("info --no-such-flag " + good.string()).exitCode, 0);
   EXPECT_NE(runLisar("info --crs EPSG:12345 " + good.string()).exitCode, 0);
+}
+
+TEST(InfoE2e, FlagsPointsOutsideTheHeaderBoundsAndBadReturnNumbers) {
+  test::TempDir dir;
+  PointCloud c;
+  c.x = {0, 10, 20};
+  c.y = {0, 10, 20};
+  c.z = {0, 1, 2};
+  c.enableAllAttributes();
+  c.returnNumber = {1, 3, 0};  // 3 of 2 and 0 are both impossible
+  c.numberOfReturns = {1, 2, 1};
+  const auto path = dir / "odd.las";
+  writeLas(path, c);
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  const double maxX = 15;  // the header claims x <= 15: the point at x = 20 lies outside
+  std::memcpy(bytes.data() + 179, &maxX, 8);
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), bytes.size());
+  const json j = infoJson(path.string());
+  EXPECT_EQ(j["points_outside_header_bounds"], 1);
+  EXPECT_EQ(j["bad_return_numbers"], 2);
+  EXPECT_EQ(j["header_bounds"]["max"][0], 15.0);
+  EXPECT_EQ(j["bounds"]["max"][0], 20.0);
+  const auto text = runLisar("info " + path.string());
+  EXPECT_NE(text.out.find("warning:         1 points lie outside the header bounds"),
+            std::string::npos)
+      << text.out;
 }
 
 TEST(InfoE2e, RealAutzenTrim) {

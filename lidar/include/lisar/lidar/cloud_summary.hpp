@@ -30,6 +30,9 @@ struct CloudSummary {
   // Area of the x-y bounding box in m^2 and points per m^2 over it (absent when degenerate or
   // geographic).
   std::optional<double> areaM2, densityPerM2;
+  // Sanity counts: points outside the LAS header's bounds (beyond half a scale step), and
+  // points whose return number is 0 or larger than their number of returns.
+  std::uint64_t outsideHeaderBounds = 0, badReturnNumbers = 0;
 };
 
 CloudSummary summarizePointCloud(const std::filesystem::path& path,
