@@ -7,6 +7,8 @@
 #include <memory>
 
 #include "command_registry.hpp"
+#include "lisar/core/json_options.hpp"
+#include "lisar/mesh/face_attributes.hpp"
 #include "lisar/core/error.hpp"
 #include "lisar/lidar/dsm.hpp"
 #include "lisar/lidar/io.hpp"
@@ -18,7 +20,7 @@
 namespace {
 
 struct Opts {
-  std::string in, out, materials, holes = "bridge", lod;
+  std::string in, out, materials, holes = "bridge", lod, band = "X";
   double maxError = 1.0, resolution = 1.0;
   std::size_t maxTriangles = 0;
   bool walls = false, noRemoval = false, ascii = false;
@@ -46,7 +48,11 @@ lisar::tools::Action setup(CLI::App& sub) {
                  "Triangle budget (0: none); when it stops the mesher the error reached is shown")
       ->capture_default_str();
   sub.add_option("--materials", o->materials,
-                 "Class raster (GeoTIFF): face material = class at the face centroid");
+                 "Class raster (GeoTIFF): face material = class at the face centroid; or a "
+                 "`lisar roughness` output folder: material, roughness and speckle fraction per "
+                 "face from material_<band>.tif, sigma_h.tif and materials.json");
+  sub.add_option("--band", o->band, "Band of the roughness materials with --materials DIR")
+      ->capture_default_str();
   sub.add_option("--material", o->mesh.material, "Material id where no class raster applies")
       ->capture_default_str();
   sub.add_flag("--walls", o->walls, "Make steep facets vertical walls (see --wall-height)");
@@ -115,16 +121,26 @@ lisar::tools::Action setup(CLI::App& sub) {
     } else {
       heights = lisar::readRasterF(o->in);
     }
-    lisar::RasterF classes;
-    if (!o->materials.empty()) {
-      if (std::filesystem::is_directory(o->materials))
-        throw lisar::Error("mesh: --materials expects a class raster file, got the directory '" +
-                           o->materials + "'");
+    lisar::RasterF classes, sigma;
+    lisar::FaceAttributeSources faceSources;
+    const bool roughnessDir =
+        !o->materials.empty() && std::filesystem::is_directory(o->materials);
+    if (roughnessDir) {
+      const std::filesystem::path dir(o->materials);
+      classes = lisar::readRasterF(dir / ("material_" + o->band + ".tif"));
+      sigma = lisar::readRasterF(dir / "sigma_h.tif");
+      const auto doc = lisar::readJsonFile((dir / "materials.json").string());
+      for (const auto& m : doc.at("materials")) faceSources.dominantByMaterial.push_back(m.at("dominant"));
+      faceSources.material = &classes;
+      faceSources.roughness = &sigma;
+      faceSources.fallbackMaterial = o->mesh.material;
+    } else if (!o->materials.empty()) {
       classes = lisar::readRasterF(o->materials);
       o->mesh.classes = &classes;
     }
     lisar::RasterMeshReport report;
-    const lisar::TriangleMesh mesh = lisar::meshFromRaster(heights, o->mesh, &report);
+    lisar::TriangleMesh mesh = lisar::meshFromRaster(heights, o->mesh, &report);
+    if (roughnessDir) lisar::assignFaceAttributes(mesh, faceSources);
     write(mesh);
     std::printf(
         "mesh: %d x %d samples -> %zu triangles, %zu vertices (%zu tile%s); max error %.4f m, "

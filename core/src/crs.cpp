@@ -3,6 +3,7 @@
 #include <GeographicLib/Geocentric.hpp>
 #include <GeographicLib/LocalCartesian.hpp>
 #include <cpl_conv.h>
+#include <cpl_error.h>
 #include <ogr_spatialref.h>
 
 #include <cstdlib>
@@ -18,6 +19,16 @@ struct Crs::Impl {
 };
 
 namespace {
+
+// PROJ/GDAL would print "ERROR 1: ..." for input we reject anyway: errors reach the user through
+// lisar::Error only.
+void quietGdalErrors() {
+  static const bool once = [] {
+    CPLSetErrorHandler(CPLQuietErrorHandler);
+    return true;
+  }();
+  (void)once;
+}
 
 std::shared_ptr<Crs::Impl> finish(std::unique_ptr<Crs::Impl> impl) {
   impl->srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
@@ -39,6 +50,7 @@ Crs::Crs(Crs&&) noexcept = default;
 Crs& Crs::operator=(Crs&&) noexcept = default;
 
 Crs Crs::fromEpsg(int code) {
+  quietGdalErrors();
   auto impl = std::make_unique<Impl>();
   if (impl->srs.importFromEPSG(code) != OGRERR_NONE)
     throw Error(concat("EPSG:", code, ": unknown CRS code"));
@@ -48,6 +60,7 @@ Crs Crs::fromEpsg(int code) {
 }
 
 Crs Crs::fromWkt(const std::string& wkt) {
+  quietGdalErrors();
   auto impl = std::make_unique<Impl>();
   if (impl->srs.importFromWkt(wkt.c_str()) != OGRERR_NONE)
     throw Error(concat("cannot parse CRS WKT: '", wkt.substr(0, 60), "...'"));
@@ -57,6 +70,7 @@ Crs Crs::fromWkt(const std::string& wkt) {
 }
 
 Crs Crs::fromUserString(const std::string& text) {
+  quietGdalErrors();
   auto impl = std::make_unique<Impl>();
   if (impl->srs.SetFromUserInput(text.c_str()) != OGRERR_NONE)
     throw Error(concat("'", text, "': not a CRS PROJ understands (use EPSG:n or WKT)"));

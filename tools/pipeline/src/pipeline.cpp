@@ -18,6 +18,7 @@
 #include "lisar/lidar/io.hpp"
 #include "lisar/lidar/normalize.hpp"
 #include "lisar/lidar/synth.hpp"
+#include "lisar/mesh/face_attributes.hpp"
 #include "lisar/mesh/ply_io.hpp"
 #include "lisar/mesh/raster_mesh.hpp"
 #include "lisar/pipeline/acquisition.hpp"
@@ -359,7 +360,8 @@ class MeshStage final : public Stage {
     return "first-return DSM, greedy TIN, vertical walls, per-face materials";
   }
   std::vector<fs::path> inputs(const Context& c) const override {
-    return {c.out / "ground.las", c.out / "roughness" / ("material_" + c.band + ".tif")};
+    return {c.out / "ground.las", c.out / "roughness" / ("material_" + c.band + ".tif"),
+            c.out / "roughness" / "sigma_h.tif", c.out / "roughness" / "materials.json"};
   }
   std::vector<fs::path> outputs(const Context& c) const override {
     return {c.out / "mesh" / "dsm.tif", c.out / "mesh" / "city.ply"};
@@ -382,10 +384,18 @@ class MeshStage final : public Stage {
     options.walls = opt<bool>(m, "walls");
     options.wall.minHeight = opt<double>(m, "wall_min_height");
     options.wall.minSlopeDeg = opt<double>(m, "wall_min_slope_deg");
-    options.classes = &materials;
     options.material = roughness::kMaterialNoEstimate;
     RasterMeshReport report;
     TriangleMesh mesh = meshFromRaster(dsm, options, &report);
+    // Per-face material, roughness and speckle fraction from the roughness stage.
+    const RasterF sigma = readRasterF(c.out / "roughness" / "sigma_h.tif");
+    FaceAttributeSources sources;
+    sources.material = &materials;
+    sources.roughness = &sigma;
+    sources.fallbackMaterial = roughness::kMaterialNoEstimate;
+    const json doc = readJsonFile((c.out / "roughness" / "materials.json").string());
+    for (const json& m : doc.at("materials")) sources.dominantByMaterial.push_back(m.at("dominant"));
+    assignFaceAttributes(mesh, sources);
     writePly(c.out / "mesh" / "city.ply", mesh);
     return concat(report.triangles, " triangles (", report.wallTriangles, " wall), max error ",
                   report.maxError, " m, RMS ", report.rmsError, " m");
