@@ -12,5 +12,7 @@ cmake --build build -j"$(nproc)"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DLISAR_SANITIZE=ON \
   -DLISAR_BUILD_BENCH=OFF
 cmake --build build-asan -j"$(nproc)" --target test_lidar
+# A single-node Slurm for the batch tests (they skip with a message without one).
+scripts/slurm-start.sh || echo "Slurm not started: the Slurm tests will skip"
 ctest --test-dir build --output-on-failure -j"$(nproc)"
 ctest --test-dir build-asan --output-on-failure -j"$(nproc)" -R '^(Las|Pcl|Io)'
