@@ -521,13 +521,13 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
     return (path.is_absolute() ? path : baseDir / path).lexically_normal();
   };
   c.out = resolve(c.scene["output"].get<std::string>());
-  ensureDirectory(c.out / ".lisar");
   const std::string input = c.scene["input"];
   const bool synthetic = input == "synthetic";
   c.cloud = synthetic ? c.out / "synth" / "cloud.las" : resolve(input);
   if (!synthetic && !fs::exists(c.cloud)) throw Error(concat(c.cloud.string(), ": no such file"));
   c.acquisition = parseAcquisition(c.scene["acquisition"], c.scene["sensor"]);
   parseSensor(c.scene["sensor"], "sensor");  // fail fast: a bad sensor stops before any stage
+  ensureDirectory(c.out / ".lisar");  // only once the scene is known to be valid
   c.band = roughnessBandFor(c.scene["sensor"]);
 
   std::vector<std::unique_ptr<Stage>> stages;
