@@ -20,7 +20,8 @@
 namespace {
 
 struct Opts {
-  std::string in, out, materials, holes = "bridge", lod, band = "X";
+  std::string in, out, materials, holes = "bridge", lod, band = "X", terrain;
+  bool separate = false;
   double maxError = 1.0, resolution = 1.0;
   std::size_t maxTriangles = 0;
   bool walls = false, noRemoval = false, ascii = false;
@@ -72,6 +73,11 @@ lisar::tools::Action setup(CLI::App& sub) {
   sub.add_option("--lod", o->lod, "CityJSON: the LoD to take (default: each object's highest)");
   sub.add_flag("--no-removal", o->noRemoval, "Skip the redundant-vertex removal pass");
   sub.add_flag("--ascii", o->ascii, "ASCII PLY instead of binary");
+  sub.add_option("--terrain", o->terrain,
+                 "Also mesh this terrain raster (a DTM; same tolerance, no walls): one mesh with "
+                 "both, or two files with --separate");
+  sub.add_flag("--separate", o->separate,
+               "With --terrain: the terrain goes to <OUT stem>_terrain<ext>, the city to OUT");
   return [o] {
     const std::string outExt = lowerExtension(o->out);
     if (outExt != ".ply" && outExt != ".obj")
@@ -141,6 +147,30 @@ lisar::tools::Action setup(CLI::App& sub) {
     lisar::RasterMeshReport report;
     lisar::TriangleMesh mesh = lisar::meshFromRaster(heights, o->mesh, &report);
     if (roughnessDir) lisar::assignFaceAttributes(mesh, faceSources);
+    if (o->separate && o->terrain.empty())
+      throw lisar::Error("mesh: --separate needs --terrain DTM");
+    if (!o->terrain.empty()) {
+      const lisar::RasterF dtm = lisar::readRasterF(o->terrain);
+      lisar::RasterMeshOptions terrainOptions = o->mesh;
+      terrainOptions.walls = false;
+      terrainOptions.classes = nullptr;
+      lisar::RasterMeshReport terrainReport;
+      lisar::TriangleMesh terrain = lisar::meshFromRaster(dtm, terrainOptions, &terrainReport);
+      if (roughnessDir) lisar::assignFaceAttributes(terrain, faceSources);
+      std::printf("mesh: terrain %s: %zu triangles, max error %.4f m\n", o->terrain.c_str(),
+                  terrainReport.triangles, terrainReport.maxError);
+      if (o->separate) {
+        const std::filesystem::path cityPath(o->out);
+        const auto terrainPath = cityPath.parent_path() /
+                                 (cityPath.stem().string() + "_terrain" + cityPath.extension().string());
+        const std::string cityOut = o->out;
+        o->out = terrainPath.string();
+        write(terrain);
+        o->out = cityOut;
+      } else {
+        mesh.append(terrain);
+      }
+    }
     write(mesh);
     std::printf(
         "mesh: %d x %d samples -> %zu triangles, %zu vertices (%zu tile%s); max error %.4f m, "

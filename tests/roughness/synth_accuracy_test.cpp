@@ -113,9 +113,11 @@ TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
               canopyChecked, 100 * worstCanopy);
 
   // What holds (measured on this seed; see docs/notes/issue-5.md):
-  for (const char* cls : {"road", "ground", "water"})
-    if (sigmaTally.count(cls))
+  for (const char* cls : {"road", "ground", "water"}) {
+    if (sigmaTally.count(cls)) {
       EXPECT_EQ(sigmaTally[cls].within, sigmaTally[cls].eligible) << cls;
+    }
+  }
   EXPECT_EQ(tiledTally["building"].within, tiledTally["building"].eligible);  // with 2 m tiles
   EXPECT_LE(sigmaTally["high_vegetation"].worst, 0.3);  // canopy surface: within 30%
   EXPECT_EQ(shareWithin, shareChecked);

@@ -394,7 +394,8 @@ class MeshStage final : public Stage {
     sources.roughness = &sigma;
     sources.fallbackMaterial = roughness::kMaterialNoEstimate;
     const json doc = readJsonFile((c.out / "roughness" / "materials.json").string());
-    for (const json& m : doc.at("materials")) sources.dominantByMaterial.push_back(m.at("dominant"));
+    for (const json& entry : doc.at("materials"))
+      sources.dominantByMaterial.push_back(entry.at("dominant"));
     assignFaceAttributes(mesh, sources);
     writePly(c.out / "mesh" / "city.ply", mesh);
     return concat(report.triangles, " triangles (", report.wallTriangles, " wall), max error ",
