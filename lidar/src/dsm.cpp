@@ -14,13 +14,7 @@ RasterF buildDsm(const PointCloud& cloud, const DsmOptions& options) {
   if (!(options.resolution > 0) || !std::isfinite(options.resolution))
     throw Error(concat("dsm: resolution ", options.resolution, " must be a positive number"));
   const double cell = options.resolution / cloud.crs.horizontalToMetre();
-  double minX = std::numeric_limits<double>::infinity(), minY = minX, maxX = -minX, maxY = -minX;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    minX = std::min(minX, cloud.x[i]);
-    maxX = std::max(maxX, cloud.x[i]);
-    minY = std::min(minY, cloud.y[i]);
-    maxY = std::max(maxY, cloud.y[i]);
-  }
+  const auto [minX, minY, maxX, maxY] = xyBounds(cloud);
   const double x0 = std::floor(minX / cell) * cell, y1 = (std::floor(maxY / cell) + 1) * cell;
   const double colsD = std::floor((maxX - x0) / cell) + 1, rowsD = std::floor((y1 - minY) / cell) + 1;
   if (colsD * rowsD > 4e8)

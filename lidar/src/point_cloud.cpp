@@ -1,5 +1,8 @@
 #include "lisar/lidar/point_cloud.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace lisar {
 
 void PointCloud::resize(std::size_t n) {
@@ -45,6 +48,17 @@ const ExtraDimension* PointCloud::findExtra(const std::string& name) const {
   for (const auto& e : extra)
     if (e.name == name) return &e;
   return nullptr;
+}
+
+XyBounds xyBounds(const PointCloud& cloud) {
+  XyBounds b{INFINITY, INFINITY, -INFINITY, -INFINITY};
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    b.minX = std::min(b.minX, cloud.x[i]);
+    b.maxX = std::max(b.maxX, cloud.x[i]);
+    b.minY = std::min(b.minY, cloud.y[i]);
+    b.maxY = std::max(b.maxY, cloud.y[i]);
+  }
+  return b;
 }
 
 }  // namespace lisar

@@ -667,11 +667,11 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
           std::vector<double> cx, cy, ch;
           cx.reserve(s.cells.size()), cy.reserve(s.cells.size()), ch.reserve(s.cells.size());
           for (std::size_t a = 0; a < s.cells.size();) {
-            std::size_t b = a, top = s.cells[a].second;
-            for (; b < s.cells.size() && s.cells[b].first == s.cells[a].first; ++b)
-              if (s.firstH[s.cells[b].second] > s.firstH[top]) top = s.cells[b].second;
+            std::size_t next = a, top = s.cells[a].second;
+            for (; next < s.cells.size() && s.cells[next].first == s.cells[a].first; ++next)
+              if (s.firstH[s.cells[next].second] > s.firstH[top]) top = s.cells[next].second;
             cx.push_back(s.fx[top]), cy.push_back(s.fy[top]), ch.push_back(s.firstH[top]);
-            a = b;
+            a = next;
           }
           if (ch.size() >= options.minPoints && options.surface == SurfacePoints::First) {
             const SurfaceFit canopy = fitRegionSurface(cx, cy, ch, 0.0, 0.0);

@@ -101,14 +101,9 @@ void resolveAcquisition(Acquisition& a, const fs::path& cloudPath, const json& s
   if (const std::string crs = scene["crs"]; !crs.empty()) read.crsOverride = Crs::fromUserString(crs);
   const PointCloud cloud = readPointCloud(cloudPath, read);
   if (cloud.empty()) return;
-  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY, sumZ = 0;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    minX = std::min(minX, cloud.x[i]);
-    maxX = std::max(maxX, cloud.x[i]);
-    minY = std::min(minY, cloud.y[i]);
-    maxY = std::max(maxY, cloud.y[i]);
-    sumZ += cloud.z[i];
-  }
+  const auto [minX, minY, maxX, maxY] = xyBounds(cloud);
+  double sumZ = 0;
+  for (double z : cloud.z) sumZ += z;
   const double hf = cloud.crs.horizontalToMetre(), vf = cloud.crs.verticalToMetre();
   a.centre = {0.5 * (minX + maxX) * hf, 0.5 * (minY + maxY) * hf, sumZ / cloud.size() * vf};
   const double halfWidth = 0.5 * std::hypot(maxX - minX, maxY - minY) * hf;
@@ -225,13 +220,7 @@ std::string writeProducts(const fs::path& out, const fs::path& cloudPath, const 
   const PointCloud cloud = readPointCloud(cloudPath);
   const RasterF dtm = readRasterF(out / "dtm.tif");  // metric
   const double hf = cloud.crs.horizontalToMetre();
-  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    minX = std::min(minX, cloud.x[i]);
-    maxX = std::max(maxX, cloud.x[i]);
-    minY = std::min(minY, cloud.y[i]);
-    maxY = std::max(maxY, cloud.y[i]);
-  }
+  const auto [minX, minY, maxX, maxY] = xyBounds(cloud);
   const double cellM = resolutionM > 0 ? resolutionM : dtm.transform.cellWidth();
   const double cell = cellM / hf;
   const double x0 = std::floor(minX / cell) * cell, y1 = std::ceil(maxY / cell) * cell;

@@ -652,13 +652,7 @@ std::vector<fs::path> splitLasIntoTiles(const fs::path& las, int n, const fs::pa
   if (n < 1) throw Error("split: the number of tiles per side must be at least 1");
   const PointCloud cloud = readPointCloud(las);
   if (cloud.empty()) throw Error(concat(las.string(), ": no points to split"));
-  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    minX = std::min(minX, cloud.x[i]);
-    maxX = std::max(maxX, cloud.x[i]);
-    minY = std::min(minY, cloud.y[i]);
-    maxY = std::max(maxY, cloud.y[i]);
-  }
+  auto [minX, minY, maxX, maxY] = xyBounds(cloud);
   if (align > 0) {
     minX = std::floor(minX / align) * align;
     minY = std::floor(minY / align) * align;

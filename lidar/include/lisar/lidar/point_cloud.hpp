@@ -53,4 +53,10 @@ struct PointCloud {
   const ExtraDimension* findExtra(const std::string& name) const;
 };
 
+// Horizontal extent of the points (native units); infinities for an empty cloud.
+struct XyBounds {
+  double minX, minY, maxX, maxY;
+};
+XyBounds xyBounds(const PointCloud& cloud);
+
 }  // namespace lisar
