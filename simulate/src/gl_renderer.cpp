@@ -235,7 +235,10 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
     }
     minZ = std::min(minZ, mesh.vertices[i][2]);
   }
-  if (nv) scene.origin = {sum[0] / nv, sum[1] / nv, sum[2] / nv};
+  if (sensor.originM)
+    scene.origin = *sensor.originM;
+  else if (nv)
+    scene.origin = {sum[0] / nv, sum[1] / nv, sum[2] / nv};
   // Subtract in double first: float32 at UTM northings would lose half a metre.
   scene.vertices.resize(3 * nv);
   for (std::size_t i = 0; i < nv; ++i)
@@ -441,9 +444,15 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   view.cols = static_cast<long long>(grid.rows) * k;
   view.rangeEdgeRel = grid.range0M - 0.5 * dr - s * dO;
   if (nv == 0) yMin = yMax = dMin = dMax = 0;
-  // Sample centres half a spacing inside the bounds: none sits on the scene's outer edges.
-  view.yLo = yMin;
-  view.rows = std::max(1LL, static_cast<long long>(std::ceil((yMax - yMin) / view.dy)));
+  // The sample lattice follows the grid: in azimuth k samples per cell from the grid's edge
+  // (view.xLo above); in elevation, for an explicit grid, whole multiples of dy from e.P = 0 (P
+  // in the mesh's coordinates), so two meshes sharing a region, rendered onto grids on one
+  // lattice, sample it at the same points (city tiles match the whole run). An automatic grid
+  // moves with the mesh, and so does its elevation lattice (from the lowest elevation): the image
+  // does not change when the scene is translated.
+  const double eO = g.elevation(o);
+  view.yLo = sensor.rows ? std::floor((yMin + eO) / view.dy) * view.dy - eO : yMin;
+  view.rows = std::max(1LL, static_cast<long long>(std::ceil((yMax - view.yLo) / view.dy)));
   const double depthMargin = 1.0 + 0.01 * (dMax - dMin);
   view.dLo = dMin - depthMargin;
   view.dHi = dMax + depthMargin;

@@ -89,6 +89,7 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
                      "ground_height_m",
                      "ground_tolerance_m",
                      "ground_material",
+                     "origin_m",
                      "rows",
                      "cols",
                      "azimuth0_m",
@@ -171,6 +172,18 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
   }
   readNumber(j, "ground_tolerance_m", s.groundToleranceM, context, 0, 1e4, false, false,
              "0 <= ground_tolerance_m <= 1e4");
+  if (auto it = j.find("origin_m"); it != j.end()) {
+    if (!it->is_array() || it->size() != 3 || !(*it)[0].is_number() || !(*it)[1].is_number() ||
+        !(*it)[2].is_number())
+      throw Error(concat(context, ": key 'origin_m': expected a list of 3 numbers"));
+    std::array<double, 3> o{};
+    for (int k = 0; k < 3; ++k) {
+      o[k] = (*it)[k].get<double>();
+      if (!(std::abs(o[k]) <= 1e12))
+        throw Error(concat(context, ": key 'origin_m': ", o[k], " is out of range (|x| <= 1e12)"));
+    }
+    s.originM = o;
+  }
   readInt(j, "ground_material", s.groundMaterial, context, 0,
           static_cast<int>(s.materials.size()) - 1, "an index into materials");
   const int gridKeys = int(j.contains("rows")) + int(j.contains("cols")) +
@@ -242,6 +255,7 @@ nlohmann::json SensorConfig::toJson() const {
   if (groundHeightM) j["ground_height_m"] = *groundHeightM;
   j["ground_tolerance_m"] = groundToleranceM;
   j["ground_material"] = groundMaterial;
+  if (originM) j["origin_m"] = *originM;
   if (rows) {
     j["rows"] = *rows;
     j["cols"] = *cols;

@@ -375,6 +375,80 @@ TEST(Renderer, SmallTilesGiveTheSameImage) {
   EXPECT_LE(diff, 1e-4 * energy(a, a.intensity));  // sum |a - b| x cell area (1 m^2)
 }
 
+// City tiles (issue 9): the sensor-view samples sit on a lattice anchored on the radar frame,
+// not on each mesh's bounds, so two crops of one scene rendered onto grids on the same lattice
+// (offset by whole pixels) give the whole run's pixels where they share triangles.
+TEST(Renderer, CropsOnASharedLatticeMatchTheWholeRun) {
+  // Heading 0: azimuth = y, so an azimuth line sees only the triangles of its y strip. Ground in
+  // 10 m strips, a box in each crop alone and one in both.
+  auto scene = [](double yLo, double yHi, double xLo) {
+    TriangleMesh mesh;
+    for (double y = 0; y < 100; y += 10)
+      if (y >= yLo && y + 10 <= yHi) {
+        if (xLo == 0) addRectangle(mesh, 0, y, 17, y + 10, 0, 0);
+        addRectangle(mesh, 17, y, 300, y + 10, 0, 0);
+      }
+    const double boxes[3][3] = {{15, 35, 18}, {42, 58, 25.3}, {65, 85, 31}};
+    for (const auto& b : boxes)
+      if (b[0] >= yLo && b[1] <= yHi) addBox(mesh, 100.3, b[0], 131.7, b[1], b[2], 1);
+    return mesh;
+  };
+  auto grid = [&](SensorConfig s, double azimuth0, int rows, double range0, int cols) {
+    s.azimuth0M = azimuth0, s.rows = rows, s.range0M = range0, s.cols = cols;
+    return s;
+  };
+  auto pixel = [](const SarImage& image, double azimuth, double range,
+                  const std::vector<float>& layer) {
+    const double r = (azimuth - image.grid.azimuth0M) / image.grid.azimuthSpacingM;
+    const double c = (range - image.grid.range0M) / image.grid.rangeSpacingM;
+    return layer[std::size_t(std::lround(r)) * image.grid.cols + std::size_t(std::lround(c))];
+  };
+  for (int sharedOrigin = 0; sharedOrigin < 2; ++sharedOrigin) {
+    SensorConfig sensor = quietSensor(35);
+    sensor.doubleBounce = true;
+    sensor.oversampling = 2;
+    sensor.materials = {SarMaterial{0.1, 1, 0.5, 0.2, 0}, SarMaterial{0.15, 1, 1.0, 0.2, 0.3}};
+    if (sharedOrigin) sensor.originM = std::array<double, 3>{150, 50, 10};
+    const double range0 = -40.5;  // whole pixels: the lattice of every grid below
+    const SarImage whole = renderer().render(scene(0, 100, 0), grid(sensor, 0.5, 100, range0, 240));
+    const SarImage a = renderer().render(scene(0, 60, 0), grid(sensor, -2.5, 66, range0 - 7, 230));
+    const SarImage b =
+        renderer().render(scene(40, 100, 17), grid(sensor, 38.5, 63, range0 + 5, 250));
+    // Tolerance: sample counts exact; powers and masks to float rounding (the vertices are
+    // relative to each mesh's origin unless origin_m is shared, and each tile has its own clip
+    // matrix, so interpolated depths differ in the last bits). Without the anchored lattice
+    // (rows from each mesh's lowest elevation) counts differ by up to 4 and sum |diff| is
+    // 1.5e-3 of the power.
+    double maxPower = 0, power = 0, l1 = 0;
+    for (double azimuth = 40.5; azimuth < 60; ++azimuth)
+      for (int c = 0; c < 200; ++c) {
+        const double range = range0 + c + 60;  // beyond the ground that only a and whole have
+        maxPower = std::max(maxPower, double(pixel(whole, azimuth, range, whole.intensity)));
+      }
+    for (double azimuth = 40.5; azimuth < 60; ++azimuth)
+      for (int c = 0; c < 200; ++c) {
+        const double range = range0 + c + 60;
+        for (const SarImage* crop : {&a, &b}) {
+          auto both = [&](const std::vector<float> SarImage::*layer) {
+            return std::pair{pixel(whole, azimuth, range, whole.*layer),
+                             pixel(*crop, azimuth, range, crop->*layer)};
+          };
+          const auto [w, t] = both(&SarImage::intensity);
+          power += w, l1 += std::abs(w - t);
+          ASSERT_NEAR(w, t, 1e-4 * maxPower) << azimuth << " " << range;
+          ASSERT_NEAR(both(&SarImage::doubles).first, both(&SarImage::doubles).second,
+                      1e-4 * maxPower);
+          ASSERT_NEAR(both(&SarImage::shadow).first, both(&SarImage::shadow).second, 1e-4);
+          ASSERT_NEAR(both(&SarImage::layover).first, both(&SarImage::layover).second, 1e-4);
+          ASSERT_EQ(both(&SarImage::count).first, both(&SarImage::count).second)
+              << azimuth << " " << range;
+        }
+      }
+    EXPECT_GT(power, 0);
+    EXPECT_LE(l1, 1e-5 * power) << sharedOrigin;
+  }
+}
+
 TEST(Renderer, MeshErrorsNameTheFace) {
   TriangleMesh mesh;
   addRectangle(mesh, 0, 0, 10, 10, 0);

@@ -97,6 +97,16 @@ TEST(Sensor, ErrorsNameTheKey) {
             "s.json: keys 'rows', 'cols', 'azimuth0_m', 'range0_m' go together");
   EXPECT_EQ(parseError(R"({"incidence_deg": 30, "seed": -4})"),
             "s.json: key 'seed': expected a non-negative integer");
+  EXPECT_EQ(parseError(R"({"incidence_deg": 30, "origin_m": [1, 2]})"),
+            "s.json: key 'origin_m': expected a list of 3 numbers");
+  EXPECT_EQ(parseError(R"({"incidence_deg": 30, "origin_m": [1, 2, 1e13]})"),
+            "s.json: key 'origin_m': 1e+13 is out of range (|x| <= 1e12)");
+  const SensorConfig origin = parseSensor(
+      nlohmann::json::parse(R"({"incidence_deg": 30, "origin_m": [513000.5, 5403000.25, -3]})"),
+      "s.json");
+  ASSERT_TRUE(origin.originM);
+  EXPECT_EQ(*origin.originM, (std::array<double, 3>{513000.5, 5403000.25, -3}));
+  EXPECT_EQ(parseSensor(origin.toJson(), "meta").originM, origin.originM);
 }
 
 TEST(Sensor, GeometryFollowsTheDesignConventions) {

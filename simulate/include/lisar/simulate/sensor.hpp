@@ -47,6 +47,10 @@ struct SensorConfig {
   std::optional<double> groundHeightM;  // ground_height_m: mirror plane (default: lowest vertex)
   double groundToleranceM = 0.05;       // ground_tolerance_m: faces this close to it are ground
   int groundMaterial = 0;               // ground_material: material of the mirror ground
+  // origin_m [x, y, z]: the point subtracted (in double) from every vertex before the float32
+  // conversion for the GPU (default: the mean of the vertices). Tiles of one city given the same
+  // origin and grids on one lattice render their shared triangles to bit-identical samples.
+  std::optional<std::array<double, 3>> originM;
   // Explicit grid (all four or none): rows, cols, azimuth0_m, range0_m (pixel (0,0) centre).
   std::optional<int> rows, cols;
   std::optional<double> azimuth0M, range0M;
