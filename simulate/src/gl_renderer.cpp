@@ -14,10 +14,13 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
+#include <thread>
 
 #include "gl_context.hpp"
 #include "lisar/core/error.hpp"
 #include "lisar/simulate/renderer.hpp"
+#include "parallel.hpp"
 
 namespace lisar {
 
@@ -74,7 +77,7 @@ struct PreparedScene {
   std::vector<std::uint32_t> visibleFace, frontFace, doubleFace;  // primitive -> face
   // Per face (pixel units: power per sample / cell area).
   std::vector<float> power, dominant, incidenceDeg, coverage, rangeWidth, doublePower;
-  std::vector<std::uint8_t> layover;
+  std::vector<std::uint8_t> layover, isGround;
   // Per entry of visibleFace / doubleFace: the area seen by the sensor (for the expected
   // sample count of a triangle cropped by an explicit grid).
   std::vector<float> projectedArea, projectedMirrorArea;
@@ -90,17 +93,15 @@ struct View {
   double rangeEdgeRel = 0;  // range coordinate of the grid's first cell edge, minus s * dO
 };
 
-// Per-cell accumulators of the scatter; kept by the renderer between renders so that repeated
-// renders (tiles of a city, benchmark runs) reuse the memory instead of faulting it in again.
+// Per-cell and per-sample buffers of the scatter besides the image's own layers; kept by the
+// renderer between renders so that repeated renders (tiles of a city, benchmark runs) reuse the
+// memory instead of faulting it in again.
 struct Accumulators {
-  std::vector<double> single, doubles, dominant;
-  std::vector<float> visibleCoverage, occluded, layover, incidence, height;
-  std::vector<std::uint32_t> countSingle, countDouble;
-  void reset(std::size_t n) {
-    for (auto* v : {&single, &doubles, &dominant}) v->assign(n, 0.0);
-    for (auto* v : {&visibleCoverage, &occluded, &layover, &incidence, &height}) v->assign(n, 0.f);
-    for (auto* v : {&countSingle, &countDouble}) v->assign(n, 0u);
-  }
+  std::vector<std::uint8_t> occluded;  // per cell: an occluded front surface falls here
+  std::vector<float> countDouble;      // per cell: double-bounce samples
+  std::vector<double> rowOutside[3];   // per grid row and pass: power beyond the range ends
+  std::vector<std::uint32_t> ids[3];   // per sample of a tile and pass: face id
+  std::vector<float> depths[3];        // and depth
 };
 
 class GlSarRenderer final : public SarRenderer {
@@ -259,6 +260,7 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
   scene.rangeWidth.assign(nf, 0.f);
   scene.doublePower.assign(nf, 0.f);
   scene.layover.assign(nf, 0);
+  scene.isGround.assign(nf, 0);
   for (std::size_t fi = 0; fi < nf; ++fi) {
     const auto& face = mesh.faces[fi];
     for (std::uint32_t v : face)
@@ -318,6 +320,7 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
       isGround = isGround && std::abs(mesh.vertices[v][2] - groundZ) <= sensor.groundToleranceM;
     if (isGround) {
       ++scene.ground;
+      scene.isGround[fi] = 1;
     } else if (sensor.doubleBounce) {
       // Ground then facet: the half vector of the pair of directions is -l, so the facet's
       // specular term is taken at N.H = -n.l; the sample area is that of the mirrored facet.
@@ -462,12 +465,33 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   stats.viewCols = view.cols;
   stats.viewRows = view.rows;
 
+  const int threads = options_.threads > 0 ? options_.threads
+                                           : int(std::max(1u, std::thread::hardware_concurrency()));
   SarImage image;
-  const auto a0 = Clock::now();
-  image.allocate(grid);
-  Accumulators& acc = acc_;
-  acc.reset(grid.cells());
-  stats.prepareS += seconds(a0, Clock::now());
+  image.grid = grid;
+  const std::size_t cells = grid.cells();
+  {
+    // The layers double as accumulators (zeroed; fresh memory for the caller, faulted in by
+    // all threads at once), plus two per-cell buffers the renderer keeps between renders.
+    const auto a0 = Clock::now();
+    std::vector<float>* layers[] = {
+        &image.intensity, &image.single,    &image.doubles, &image.dominant, &image.shadow,
+        &image.layover,   &image.incidence, &image.height,  &image.count,    &acc_.countDouble};
+    detail::parallelRanges(threads, std::size(layers), 1, [&](int, std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        if (layers[i] == &acc_.countDouble && acc_.countDouble.size() == cells)
+          std::fill(acc_.countDouble.begin(), acc_.countDouble.end(), 0.f);
+        else
+          detail::assignFresh(*layers[i], cells, 0.f);
+      }
+    });
+    if (acc_.occluded.size() == cells)
+      std::fill(acc_.occluded.begin(), acc_.occluded.end(), std::uint8_t(0));
+    else
+      detail::assignFresh(acc_.occluded, cells, std::uint8_t(0));
+    for (auto& r : acc_.rowOutside) r.assign(std::size_t(grid.rows), 0.0);
+    stats.prepareS += seconds(a0, Clock::now());
+  }
 
   const auto& gl = context_.gl();
   context_.makeCurrent();
@@ -542,16 +566,28 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       }
   };
 
-  // Count sweep: samples per triangle (visible list, then mirrored double-bounce list).
+  // Count sweep: samples per triangle (visible list, then mirrored double-bounce list), on a
+  // worker thread while the GL thread uploads and draws the visible pass; the powers per sample
+  // are needed only by the scatter.
   const std::size_t nVisible = scene.visibleFace.size(),
                     nDouble = mirror ? scene.doubleFace.size() : 0;
-  {
+  std::vector<std::uint32_t> counts(nVisible + nDouble, 0);
+  auto countAll = [&] {
+    detail::parallelRanges(1, counts.size(), 1, [&](int, std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i)
+        counts[i] =
+            i < nVisible
+                ? countSamples(scene, mesh.faces[scene.visibleFace[i]], g, view, false)
+                : countSamples(scene, mesh.faces[scene.doubleFace[i - nVisible]], g, view, true);
+    });
+  };
+  detail::Background countJob(threads > 1, countAll);
+  bool normalized = false;
+  auto normalize = [&] {
+    if (normalized) return;
+    normalized = true;
     const auto c0 = Clock::now();
-    std::vector<std::uint32_t> counts(nVisible + nDouble, 0);
-    for (std::size_t i = 0; i < nVisible; ++i)
-      counts[i] = countSamples(scene, mesh.faces[scene.visibleFace[i]], g, view, false);
-    for (std::size_t i = 0; i < nDouble; ++i)
-      counts[nVisible + i] = countSamples(scene, mesh.faces[scene.doubleFace[i]], g, view, true);
+    countJob.join();
     // The rasterised count divides a triangle's power among its samples, except where an
     // explicit grid crops the triangle in azimuth: the view then lacks some of its samples, and
     // the expected count (seen area / sample area) is used.
@@ -577,19 +613,136 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       if (n == 0) stats.energyUnsampled += scene.doublePower[face] * da * dr;
       scene.doublePower[face] = n > 0 ? float(scene.doublePower[face] / n) : 0.f;
     }
-    stats.countS = seconds(c0, Clock::now());
-  }
+    stats.countS += seconds(c0, Clock::now());
+  };
 
-  std::vector<std::uint32_t> ids(std::size_t(targetW) * targetH);
-  std::vector<float> depths(ids.size());
   const double cosT = std::cos(g.theta), sinT = std::sin(g.theta);
   const std::size_t cols = static_cast<std::size_t>(grid.cols);
   const long long rows = grid.rows;
+  const std::size_t tileSamples = std::size_t(targetW) * targetH;
+  for (int p = 0; p < 3; ++p) {
+    if (acc_.ids[p].size() != tileSamples) {
+      detail::assignFresh(acc_.ids[p], tileSamples, 0u);
+      detail::assignFresh(acc_.depths[p], tileSamples, 0.f);
+    }
+  }
+  // A sample covers `width` pixels of range around its centre (the facet's range per
+  // elevation times the sample spacing): its power is split over the cells it overlaps, so
+  // per-cell values do not jitter with the sample rows. Returns the centre's cell (or
+  // kOutside); samples within float rounding of the grid's outer edges belong to the edge
+  // cells. Power falling outside the grid's range extent is added to `outside`.
+  const double edgeTolerance =
+      1e-5 + 4e-7 * s * std::max(std::abs(view.dLo), std::abs(view.dHi)) / dr;
+  auto spread = [&](double rangeRel, double width, auto&& add, double power,
+                    double& outsideSink) -> std::size_t {
+    const double x = (rangeRel - view.rangeEdgeRel) / dr;
+    double centre = std::floor(x);
+    if (centre == -1 && x > -edgeTolerance) centre = 0;
+    if (centre == double(cols) && x < cols + edgeTolerance) centre = double(cols) - 1;
+    const bool inside = centre >= 0 && centre < double(cols);
+    if (!(width > 1e-6) || width > 64) {
+      if (!inside) {
+        outsideSink += power * da * dr;
+        return kOutside;
+      }
+      add(std::size_t(centre), 1.0);
+      return std::size_t(centre);
+    }
+    const double lo = x - 0.5 * width, hi = x + 0.5 * width;
+    double outside = 1.0;
+    for (double c = std::max(0.0, std::floor(lo)); c <= std::min(double(cols) - 1, hi); ++c) {
+      const double overlap = std::min(hi, c + 1) - std::max(lo, c);
+      if (overlap <= 0) continue;
+      add(std::size_t(c), overlap / width);
+      outside -= overlap / width;
+    }
+    if (outside > 1e-9) outsideSink += outside * power * da * dr;
+    return inside ? std::size_t(centre) : kOutside;
+  };
+
+  // Scatter of one pass's samples in view columns [iBegin, iEnd) of a tile, rows of the
+  // read-back bottom-up = increasing y. Every output cell of these columns belongs to grid rows
+  // that no other range touches, and each range runs in the serial order: the sums are the
+  // same bits for any number of threads.
+  auto scatter = [&](int kind, long long tx, int tw, int th, double y0, std::size_t iBegin,
+                     std::size_t iEnd) {
+    const std::uint32_t* ids = acc_.ids[kind].data();
+    const float* depths = acc_.depths[kind].data();
+    const std::uint32_t* visibleIds = acc_.ids[0].data();
+    std::vector<double>& outsideRows = acc_.rowOutside[kind];
+    for (int j = 0; j < th; ++j) {
+      const double y = y0 + (j + 0.5) * view.dy;
+      for (std::size_t i = iBegin; i < iEnd; ++i) {
+        const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
+        const std::uint32_t id = ids[at];
+        if (!id) continue;
+        const long long row = (tx + static_cast<long long>(i)) / k;
+        if (row >= rows) continue;
+        const std::size_t rowBase = std::size_t(row) * cols;
+        double& outside = outsideRows[std::size_t(row)];
+        const double d = depths[at];
+        if (kind == 0) {
+          const std::uint32_t face = scene.visibleFace[id - 1];
+          const double power = scene.power[face], dominantShare = scene.dominant[face];
+          const double coverage = scene.coverage[face];
+          const bool layover = scene.layover[face];
+          const std::size_t centre = spread(
+              s * d, scene.rangeWidth[face],
+              [&](std::size_t c, double w) {
+                image.single[rowBase + c] += float(power * w);
+                image.dominant[rowBase + c] += float(power * dominantShare * w);
+                image.shadow[rowBase + c] += float(coverage * w);  // visible coverage
+                if (layover) image.layover[rowBase + c] += float(coverage * w);
+              },
+              power, outside);
+          if (centre == kOutside) continue;
+          image.incidence[rowBase + centre] += scene.incidenceDeg[face];
+          image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
+          image.count[rowBase + centre] += 1.f;
+        } else if (kind == 1) {
+          const std::uint32_t face = scene.frontFace[id - 1];
+          double none = 0;
+          spread(
+              s * d, scene.rangeWidth[face],
+              [&](std::size_t c, double) { acc_.occluded[rowBase + c] = 1; }, 0.0, none);
+        } else {
+          // Only mirrored facets are drawn: the ray met no real facet first when its visible
+          // hit is mirror-plane ground (or nothing). Any real facet above the plane lies
+          // nearer than every mirrored one, so this is the depth test of real + mirrored.
+          const std::uint32_t visible = visibleIds[at];
+          if (visible && !scene.isGround[scene.visibleFace[visible - 1]]) continue;
+          const std::uint32_t face = scene.doubleFace[(id & ~kMirroredBit) - 1];
+          const double power = scene.doublePower[face];
+          if (power <= 0) continue;
+          // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
+          const double zMirrored = y * sinT - d * cosT;
+          const double foot = d + cosT * (zMirrored - scene.groundZRel);
+          const std::size_t c = spread(
+              s * foot, 0.0, [](std::size_t, double) {}, power, outside);
+          if (c == kOutside) continue;
+          image.doubles[rowBase + c] += float(power);
+          image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
+          acc_.countDouble[rowBase + c] += 1.f;                                 // the double
+        }
+      }
+    }
+  };
+  // One pass's scatter split over grid rows into `threads` ranges.
+  auto scatterAll = [&](int kind, long long tx, int tw, int th, double y0) {
+    const long long rowFirst = tx / k, rowEnd = (tx + tw - 1) / k + 1;
+    detail::parallelRanges(
+        threads, std::size_t(rowEnd - rowFirst), 1, [&](int, std::size_t b, std::size_t e) {
+          const long long i0 = std::max(0LL, (rowFirst + (long long)b) * k - tx);
+          const long long i1 = std::min<long long>(tw, (rowFirst + (long long)e) * k - tx);
+          if (i1 > i0) scatter(kind, tx, tw, th, y0, std::size_t(i0), std::size_t(i1));
+        });
+  };
 
   forEachTile([&](long long tx, long long, int tw, int th, double y0) {
     ++stats.tiles;
     auto pass = [&](int fbo, int peel, bool doubleBounce) {
       auto r0 = Clock::now();
+      const int slot = doubleBounce ? 2 : peel;
       gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[fbo]);
       const GLuint zeroId[4] = {0, 0, 0, 0};
       const GLfloat far[4] = {3e38f, 0, 0, 0}, one = 1.0f;
@@ -608,21 +761,19 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
         gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, indexBuffer);
         gl.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr);
       };
-      if (doubleBounce) {
-        draw(buffers[3], scene.doubleIdx.size(), 0, 0);
+      if (doubleBounce)
         draw(buffers[3], scene.doubleIdx.size(), 1, kMirroredBit);
-      } else if (peel) {
+      else if (peel)
         draw(buffers[2], scene.frontIdx.size(), 0, 0);
-      } else {
+      else
         draw(buffers[1], scene.visibleIdx.size(), 0, 0);
-      }
       gl.Finish();
       auto r1 = Clock::now();
       gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
       gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-      gl.ReadPixels(0, 0, tw, th, GL_RED_INTEGER, GL_UNSIGNED_INT, ids.data());
+      gl.ReadPixels(0, 0, tw, th, GL_RED_INTEGER, GL_UNSIGNED_INT, acc_.ids[slot].data());
       gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
-      gl.ReadPixels(0, 0, tw, th, GL_RED, GL_FLOAT, depths.data());
+      gl.ReadPixels(0, 0, tw, th, GL_RED, GL_FLOAT, acc_.depths[slot].data());
       if (peel) gl.BindTexture(GL_TEXTURE_2D, 0);
       checkGl(doubleBounce ? "double-bounce pass" : peel ? "shadow pass" : "visibility pass");
       auto r2 = Clock::now();
@@ -630,125 +781,46 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       stats.readbackS += seconds(r1, r2);
     };
 
-    // A sample covers `width` pixels of range around its centre (the facet's range per
-    // elevation times the sample spacing): its power is split over the cells it overlaps, so
-    // per-cell values do not jitter with the sample rows. Returns the centre's cell (or
-    // kOutside); samples within float rounding of the grid's outer edges belong to the edge
-    // cells. Power falling outside the grid's range extent is counted.
-    const double edgeTolerance =
-        1e-5 + 4e-7 * s * std::max(std::abs(view.dLo), std::abs(view.dHi)) / dr;
-    auto spread = [&](double rangeRel, double width, auto&& add, double power) -> std::size_t {
-      const double x = (rangeRel - view.rangeEdgeRel) / dr;
-      double centre = std::floor(x);
-      if (centre == -1 && x > -edgeTolerance) centre = 0;
-      if (centre == double(cols) && x < cols + edgeTolerance) centre = double(cols) - 1;
-      const bool inside = centre >= 0 && centre < double(cols);
-      if (!(width > 1e-6) || width > 64) {
-        if (!inside) {
-          stats.energyOutsideGrid += power * da * dr;
-          return kOutside;
-        }
-        add(std::size_t(centre), 1.0);
-        return std::size_t(centre);
-      }
-      const double lo = x - 0.5 * width, hi = x + 0.5 * width;
-      double outside = 1.0;
-      for (double c = std::max(0.0, std::floor(lo)); c <= std::min(double(cols) - 1, hi); ++c) {
-        const double overlap = std::min(hi, c + 1) - std::max(lo, c);
-        if (overlap <= 0) continue;
-        add(std::size_t(c), overlap / width);
-        outside -= overlap / width;
-      }
-      if (outside > 1e-9) stats.energyOutsideGrid += outside * power * da * dr;
-      return inside ? std::size_t(centre) : kOutside;
-    };
-
-    // Scatter of one pass's samples. Rows of the read-back run bottom-up = increasing y.
-    auto scatter = [&](int kind) {
-      auto c0 = Clock::now();
-      for (int j = 0; j < th; ++j) {
-        const double y = y0 + (j + 0.5) * view.dy;
-        for (int i = 0; i < tw; ++i) {
-          const std::uint32_t id = ids[std::size_t(j) * tw + i];
-          if (!id) continue;
-          const long long row = (tx + i) / k;
-          if (row >= rows) continue;
-          const std::size_t rowBase = std::size_t(row) * cols;
-          const double d = depths[std::size_t(j) * tw + i];
-          if (kind == 0) {
-            const std::uint32_t face = scene.visibleFace[id - 1];
-            const double power = scene.power[face], dominantShare = scene.dominant[face];
-            const double coverage = scene.coverage[face];
-            const bool layover = scene.layover[face];
-            const std::size_t centre = spread(
-                s * d, scene.rangeWidth[face],
-                [&](std::size_t c, double w) {
-                  acc.single[rowBase + c] += power * w;
-                  acc.dominant[rowBase + c] += power * dominantShare * w;
-                  acc.visibleCoverage[rowBase + c] += float(coverage * w);
-                  if (layover) acc.layover[rowBase + c] += float(coverage * w);
-                },
-                power);
-            if (centre == kOutside) continue;
-            acc.incidence[rowBase + centre] += scene.incidenceDeg[face];
-            acc.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
-            ++acc.countSingle[rowBase + centre];
-          } else if (kind == 1) {
-            const std::uint32_t face = scene.frontFace[id - 1];
-            spread(
-                s * d, scene.rangeWidth[face],
-                [&](std::size_t c, double w) { acc.occluded[rowBase + c] += float(w); }, 0.0);
-          } else {
-            if (!(id & kMirroredBit)) continue;  // a real facet hit first: no ground bounce
-            const std::uint32_t face = scene.doubleFace[(id & ~kMirroredBit) - 1];
-            const double power = scene.doublePower[face];
-            if (power <= 0) continue;
-            // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
-            const double zMirrored = y * sinT - d * cosT;
-            const double foot = d + cosT * (zMirrored - scene.groundZRel);
-            const std::size_t c = spread(
-                s * foot, 0.0, [](std::size_t, double) {}, power);
-            if (c == kOutside) continue;
-            acc.doubles[rowBase + c] += power;
-            acc.dominant[rowBase + c] += power * scene.dominant[face];
-            ++acc.countDouble[rowBase + c];
-          }
-        }
-      }
-      stats.scatterS += seconds(c0, Clock::now());
-    };
-
     if (scene.visibleFace.empty()) return;
+    // The scatter of a pass runs on worker threads while the GL thread draws the next one
+    // (each pass writes its own layers; the double bounce reads the visible ids, read-only).
     pass(0, 0, false);
-    scatter(0);
+    normalize();
+    detail::Background visibleJob(threads > 1, [&] { scatterAll(0, tx, tw, th, y0); });
+    std::optional<detail::Background> peelJob;
     if (!scene.frontFace.empty()) {
       pass(1, 1, false);
-      scatter(1);
+      peelJob.emplace(threads > 1, [&] { scatterAll(1, tx, tw, th, y0); });
     }
-    if (mirror) {
-      pass(1, 0, true);
-      scatter(2);
-    }
+    if (mirror) pass(1, 0, true);
+    const auto c0 = Clock::now();
+    if (mirror) scatterAll(2, tx, tw, th, y0);
+    visibleJob.join();
+    if (peelJob) peelJob->join();
+    stats.scatterS += seconds(c0, Clock::now());
   });
+  normalize();  // joins the count thread when nothing was drawn
   gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
   gl.DeleteBuffers(4, buffers);
   gl.DeleteVertexArrays(1, &vao);
 
-  // Layers.
+  // Layers from the sums (per cell: any split of the cells gives the same bits).
   const auto l0 = Clock::now();
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (std::size_t c = 0; c < grid.cells(); ++c) {
-    image.single[c] = static_cast<float>(acc.single[c]);
-    image.doubles[c] = static_cast<float>(acc.doubles[c]);
-    image.intensity[c] = static_cast<float>(acc.single[c] + acc.doubles[c]);
-    image.dominant[c] = static_cast<float>(acc.dominant[c]);
-    image.shadow[c] = acc.occluded[c] > 0 ? 1.f - std::min(1.f, acc.visibleCoverage[c]) : 0.f;
-    image.layover[c] = std::min(1.f, acc.layover[c]);
-    const std::uint32_t n = acc.countSingle[c];
-    image.incidence[c] = n ? acc.incidence[c] / float(n) : nan;
-    image.height[c] = n ? static_cast<float>(o[2] + acc.height[c] / double(n)) : nan;
-    image.count[c] = static_cast<float>(n + acc.countDouble[c]);
-  }
+  detail::parallelRanges(threads, cells, 4096, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t c = b; c < e; ++c) {
+      image.dominant[c] += image.intensity[c];  // the double bounce's dominant share
+      image.intensity[c] = image.single[c] + image.doubles[c];
+      image.shadow[c] = acc_.occluded[c] ? 1.f - std::min(1.f, image.shadow[c]) : 0.f;
+      image.layover[c] = std::min(1.f, image.layover[c]);
+      const float n = image.count[c];
+      image.incidence[c] = n > 0 ? image.incidence[c] / n : nan;
+      image.height[c] = n > 0 ? static_cast<float>(o[2] + image.height[c] / double(n)) : nan;
+      image.count[c] = n + acc_.countDouble[c];
+    }
+  });
+  for (const auto& perRow : acc_.rowOutside)
+    for (double v : perRow) stats.energyOutsideGrid += v;
   stats.scatterS += seconds(l0, Clock::now());
   stats.totalS = seconds(start, Clock::now());
   if (statsOut) *statsOut = stats;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <numeric>
 
 #include "lisar/core/error.hpp"
@@ -447,6 +448,40 @@ TEST(Renderer, CropsOnASharedLatticeMatchTheWholeRun) {
     EXPECT_GT(power, 0);
     EXPECT_LE(l1, 1e-5 * power) << sharedOrigin;
   }
+}
+
+// The count and scatter run on several threads (per-thread ranges of grid rows, each in the
+// serial order): every layer must be the same bits for 1, 2 and 3 threads.
+TEST(Renderer, ThreadCountDoesNotChangeABit) {
+  BoxScene scene;
+  addBox(scene.mesh, 170, 10, 190, 45, 33, 1);
+  addBox(scene.mesh, 160.5, 50, 230, 95, 12.5, 0);
+  scene.sensor.headingDeg = 11;
+  scene.sensor.oversampling = 3;
+  scene.sensor.materials[0].dominant = 0.4;
+  std::vector<SarImage> images;
+  std::vector<RenderStats> stats;
+  for (int threads : {1, 2, 3}) {
+    GlRendererOptions options;
+    options.threads = threads;
+    options.maxTileSize = 200;  // several tiles, so tile order matters too
+    RenderStats s;
+    images.push_back(makeGlSarRenderer(options)->render(scene.mesh, scene.sensor, &s));
+    stats.push_back(s);
+  }
+  ASSERT_GT(stats[0].tiles, 2);
+  for (std::size_t i = 1; i < images.size(); ++i) {
+    for (auto layer : {&SarImage::intensity, &SarImage::single, &SarImage::doubles,
+                       &SarImage::dominant, &SarImage::shadow, &SarImage::layover,
+                       &SarImage::incidence, &SarImage::height, &SarImage::count}) {
+      const auto &a = images[0].*layer, &b = images[i].*layer;
+      ASSERT_EQ(a.size(), b.size());
+      EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0) << i;
+    }
+    EXPECT_EQ(stats[0].energyOutsideGrid, stats[i].energyOutsideGrid);
+    EXPECT_EQ(stats[0].energyUnsampled, stats[i].energyUnsampled);
+  }
+  EXPECT_GT(energy(images[0], images[0].doubles), 0);
 }
 
 TEST(Renderer, MeshErrorsNameTheFace) {

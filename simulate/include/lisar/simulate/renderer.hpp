@@ -69,6 +69,9 @@ struct GlRendererOptions {
   int device = -1;
   int maxTileSize = 4096;  // tile width; height up to 4x that (both capped by GL_MAX_TEXTURE_SIZE)
   long long maxTileSamples = 1LL << 24;  // and at most this many samples per tile
+  // CPU threads of the count and scatter (0: one per hardware thread). The image is the same,
+  // bit for bit, for any number.
+  int threads = 0;
 };
 // Throws lisar::Error when no EGL display or no OpenGL 4.5 core context can be had.
 std::unique_ptr<SarRenderer> makeGlSarRenderer(const GlRendererOptions& options = {});
