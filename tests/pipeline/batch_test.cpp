@@ -85,6 +85,48 @@ TEST(BatchPlan, ExtentsCoresHeightRangeAndUnreadableTiles) {
   EXPECT_EQ(back.tiles[2].error, plan.tiles[2].error);
 }
 
+TEST(BatchPlan, PerTileHMaxOnlyFromNeighboursWithinTheirReach) {
+  test::TempDir dir;
+  // Four 100 m tiles in a row (x 0..400, 1 m points); a 60 m tower on 20 x 20 m of tile a
+  // (4 % of its points: inside its 99.9th percentile), the rest flat at z = 5.
+  auto city = [](double x, double y) {
+    return (x >= 40 && x < 60 && y >= 40 && y < 60) ? 65.0 : 5.0;
+  };
+  std::vector<fs::path> files;
+  for (int i = 0; i < 4; ++i) {
+    files.push_back(dir / concat("t", i, ".las"));
+    writeLas(files.back(), gridCloud(100.0 * i, 0, 100, 100, 1, city));
+  }
+  const double cot35 = 1 / std::tan(35 * M_PI / 180), tan60 = std::tan(60 * M_PI / 180);
+  // 35 degrees: the tower reaches 60 cot 35 + 2 = 87.7 m: tile b (0.5 m from a's last points)
+  // gets it, tile c (its core starts 100.5 m from them) and d do not: the 18 m window + 2 m.
+  BatchPlan plan = planBatch(json::object(), dir.path(), files, dir / "o");
+  ASSERT_EQ(plan.tiles.size(), 4u);
+  EXPECT_NEAR(plan.tiles[0].hMaxM, 60, 1e-6);
+  EXPECT_NEAR(plan.tiles[1].hMaxM, 60, 1e-6);
+  EXPECT_DOUBLE_EQ(plan.tiles[2].hMaxM, 0);
+  EXPECT_DOUBLE_EQ(plan.tiles[3].hMaxM, 0);
+  EXPECT_NEAR(plan.tiles[0].bufferM, 60 * cot35 + 2, 1e-6);
+  EXPECT_NEAR(plan.tiles[1].bufferM, 60 * cot35 + 2, 1e-6);
+  EXPECT_DOUBLE_EQ(plan.tiles[2].bufferM, 20);
+  EXPECT_DOUBLE_EQ(plan.tiles[3].bufferM, 20);
+  EXPECT_NEAR(plan.hMaxM, 60, 1e-6);
+  EXPECT_NEAR(plan.bufferM, 60 * cot35 + 2, 1e-6);
+  EXPECT_DOUBLE_EQ(plan.buffer(2), 20);  // metric tiles: tile units are metres
+  // 60 degrees: the shadow reach 60 tan 60 + 2 = 105.9 m also covers tile c, not tile d
+  // (200.5 m away).
+  plan = planBatch(json{{"sensor", {{"incidence_deg", 60.0}}}}, dir.path(), files, dir / "o60");
+  EXPECT_NEAR(plan.tiles[2].hMaxM, 60, 1e-6);
+  EXPECT_NEAR(plan.tiles[2].bufferM, 60 * tan60 + 2, 1e-6);
+  EXPECT_DOUBLE_EQ(plan.tiles[3].hMaxM, 0);
+  EXPECT_DOUBLE_EQ(plan.tiles[3].bufferM, 20);
+  // The plan file keeps the per-tile values.
+  writePlan(plan);
+  const BatchPlan back = readPlan(dir / "o60");
+  EXPECT_NEAR(back.tiles[2].hMaxM, 60, 1e-6);
+  EXPECT_DOUBLE_EQ(back.tiles[3].bufferM, 20);
+}
+
 TEST(BatchPlan, SparseTilesStoppingShortOfTheCutStillMeet) {
   test::TempDir dir;
   // Points every 3 m: tile a's last column is at x = 97.5, tile b's first at 101.5 (cut at 100),

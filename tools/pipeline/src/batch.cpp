@@ -12,7 +12,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <climits>
 #include <cmath>
+#include <limits>
 #include <condition_variable>
 #include <cstdio>
 #include <fstream>
@@ -30,6 +32,7 @@
 #include "lisar/lidar/io.hpp"
 #include "lisar/pipeline/pipeline.hpp"
 #include "lisar/simulate/geocode.hpp"
+#include "lisar/simulate/outputs.hpp"
 
 extern char** environ;
 
@@ -149,15 +152,21 @@ void cropProduct(const fs::path& in, const fs::path& out, const Extent& e,
 // double-bounce mirror image: tiles' radar pixels then sample the same positions, so their
 // geocoded products and radar images agree pixel for pixel. Only for a fixed plane-wave
 // geometry (no orbit, no pass, no explicit grid); returns a note for the log.
+// A fixed plane-wave geometry: no explicit grid, no pass, no orbit (the tiles then share it).
+bool fixedPlaneWave(const json& scene) {
+  if (!scene.is_object()) return false;
+  if (scene.contains("sensor") && scene["sensor"].contains("rows")) return false;
+  const json acquisition = scene.value("acquisition", json::object());
+  return acquisition.value("pass", std::string()).empty() &&
+         acquisition.value("orbit", json::object()).empty();
+}
+
 std::string alignRadarGrid(json& scene, const PointCloud& cloud) {
   const json defaults = defaultScene();
   json sensor = defaults["sensor"];
   if (scene.contains("sensor"))
     for (const auto& [k, v] : scene["sensor"].items()) sensor[k] = v;
-  const json acquisition = scene.value("acquisition", json::object());
-  if (sensor.contains("rows") || !acquisition.value("pass", std::string()).empty() ||
-      !acquisition.value("orbit", json::object()).empty())
-    return "radar grid: the scene's own (not aligned across tiles)";
+  if (!fixedPlaneWave(scene)) return "radar grid: the scene's own (not aligned across tiles)";
   PlaneWaveGrid g;
   try {
     g.headingDeg = sensor.at("heading_deg").get<double>();
@@ -302,7 +311,6 @@ BatchPlan planBatch(const json& userScene, const fs::path& baseDir,
       tile.bounds = e;
       tile.zLow = percentile(zs, 0.01);
       tile.zHigh = percentile(zs, 0.999);
-      plan.hMaxM = std::max(plan.hMaxM, tile.zHigh - tile.zLow);
     } catch (const Error& err) {
       tile.error = err.what();
     }
@@ -328,8 +336,35 @@ BatchPlan planBatch(const json& userScene, const fs::path& baseDir,
     if (t.core.maxX <= t.core.minX) t.core.maxX = t.core.minX + g;
     if (t.core.maxY <= t.core.minY) t.core.maxY = t.core.minY + g;
   }
-  plan.bufferM = batchBufferM(plan.groundWindowM, plan.hMaxM, plan.incidenceDeg, plan.gridM);
+  assignTileBuffers(plan);
   return plan;
+}
+
+void assignTileBuffers(BatchPlan& plan) {
+  const double u = plan.unitToMetre;
+  auto reachM = [&](double h) {
+    return batchBufferM(plan.groundWindowM, h, plan.incidenceDeg, plan.gridM);
+  };
+  plan.hMaxM = 0;
+  plan.bufferM = 0;
+  for (BatchTile& t : plan.tiles) {
+    if (!t.error.empty()) continue;
+    double h = t.zHigh - t.zLow;
+    for (const BatchTile& o : plan.tiles) {
+      if (!o.error.empty() || &o == &t) continue;
+      const double spread = o.zHigh - o.zLow;
+      if (spread <= h) continue;
+      // Chebyshev distance (metres) from o's points to t's core: the buffer is a square.
+      const double dx = std::max({0.0, o.bounds.minX - t.core.maxX, t.core.minX - o.bounds.maxX});
+      const double dy = std::max({0.0, o.bounds.minY - t.core.maxY, t.core.minY - o.bounds.maxY});
+      if (std::max(dx, dy) * u < reachM(spread)) h = spread;
+    }
+    t.hMaxM = std::max(0.0, h);
+    t.bufferM = reachM(t.hMaxM);
+    plan.hMaxM = std::max(plan.hMaxM, t.hMaxM);
+    plan.bufferM = std::max(plan.bufferM, t.bufferM);
+  }
+  if (plan.bufferM == 0) plan.bufferM = reachM(0);
 }
 
 void writePlan(const BatchPlan& plan) {
@@ -342,6 +377,8 @@ void writePlan(const BatchPlan& plan) {
                      {"points", t.points},
                      {"z_low", t.zLow},
                      {"z_high", t.zHigh},
+                     {"h_max_m", t.hMaxM},
+                     {"buffer_m", t.bufferM},
                      {"error", t.error}});
   const json j = {{"scene", plan.scene},
                   {"base_dir", plan.baseDir.string()},
@@ -383,6 +420,9 @@ BatchPlan readPlan(const fs::path& outDir) {
       tile.points = t.at("points");
       tile.zLow = t.at("z_low");
       tile.zHigh = t.at("z_high");
+      // Plans written before per-tile buffers: the global one.
+      tile.hMaxM = t.value("h_max_m", plan.hMaxM);
+      tile.bufferM = t.value("buffer_m", plan.bufferM);
       tile.error = t.at("error");
       plan.tiles.push_back(tile);
     }
@@ -415,7 +455,9 @@ TileResult processTile(const BatchPlan& plan, std::size_t index) {
     ensureDirectory(dir / "core");
     // 1. The buffered input: this tile and every neighbour whose extent reaches the buffer.
     const fs::path input = dir / "input.las";
-    const Extent wanted = tile.core.grown(plan.buffer());
+    const Extent wanted = tile.core.grown(plan.buffer(index));
+    std::fprintf(stderr, "batch: %s: h_max %.1f m, buffer %.1f m\n", tile.name.c_str(),
+                 tile.hMaxM, tile.bufferM);
     if (!fs::exists(input)) {  // atomic: present means complete
       PointCloud merged;
       bool crsSet = false;
@@ -609,7 +651,237 @@ std::vector<fs::path> mosaicTiles(const BatchPlan& plan) {
     fs::rename(tifTmp, tif);
     written.push_back(tif);
   }
+  std::string note;
+  for (const fs::path& f : mosaicRadar(plan, &note)) written.push_back(f);
+  if (!note.empty()) std::fprintf(stderr, "batch: radar-geometry mosaic: %s\n", note.c_str());
   return written;
+}
+
+std::vector<fs::path> mosaicRadar(const BatchPlan& plan, std::string* note) {
+  auto skip = [&](const std::string& why) {
+    if (note) *note = why;
+    return std::vector<fs::path>{};
+  };
+  // The finished tiles with a radar image, and where each sits on the lattice.
+  struct RadarTile {
+    std::size_t index;
+    json meta;
+    long long row0 = 0, col0 = 0;
+    int rows = 0, cols = 0;
+    Extent coreM;  // metres
+    std::size_t owned = 0;
+  };
+  std::vector<RadarTile> tiles;
+  for (std::size_t i = 0; i < plan.tiles.size(); ++i) {
+    const fs::path sar = plan.tileDir(i) / "run" / "sar";
+    if (!tileDone(plan, i) || !fs::exists(sar / "metadata.json") || !fs::exists(sar / "image.exr"))
+      continue;
+    RadarTile t;
+    t.index = i;
+    t.meta = readJsonFile((sar / "metadata.json").string());
+    const double u = plan.unitToMetre;
+    const Extent& c = plan.tiles[i].core;
+    t.coreM = {c.minX * u, c.minY * u, c.maxX * u, c.maxY * u};
+    tiles.push_back(std::move(t));
+  }
+  if (tiles.empty()) return skip("no finished tile has a radar image");
+  if (!fixedPlaneWave(plan.scene))
+    return skip("the scene's radar geometry (orbit, pass or explicit grid) differs per tile");
+  const fs::path dtmPath = plan.outDir / "mosaic" / "dtm.tif";
+  if (!fs::exists(dtmPath)) return skip(concat(dtmPath.string(), " is missing"));
+  const json& sensor0 = tiles[0].meta.at("sensor");
+  PlaneWaveGrid g;
+  try {
+    g.headingDeg = sensor0.at("heading_deg");
+    g.incidenceDeg = sensor0.at("incidence_deg");
+    g.rightLooking = sensor0.at("look") != "left";
+    g.groundRange = sensor0.at("range") == "ground";
+    g.azimuthSpacing = tiles[0].meta.at("grid").at("azimuth_spacing_m");
+    g.rangeSpacing = tiles[0].meta.at("grid").at("range_spacing_m");
+    for (RadarTile& t : tiles) {
+      const json& s = t.meta.at("sensor");
+      const json& grid = t.meta.at("grid");
+      for (const char* key : {"heading_deg", "incidence_deg", "look", "range"})
+        if (s.at(key) != sensor0.at(key))
+          return skip(concat("tile ", plan.tiles[t.index].name, ": sensor ", key, " differs"));
+      if (grid.at("azimuth_spacing_m") != tiles[0].meta["grid"]["azimuth_spacing_m"] ||
+          grid.at("range_spacing_m") != tiles[0].meta["grid"]["range_spacing_m"])
+        return skip(concat("tile ", plan.tiles[t.index].name, ": other pixel spacings"));
+      const double r0 = grid.at("azimuth0_m").get<double>() / g.azimuthSpacing;
+      const double c0 = grid.at("range0_m").get<double>() / g.rangeSpacing;
+      if (std::abs(r0 - std::round(r0)) > 1e-6 || std::abs(c0 - std::round(c0)) > 1e-6)
+        return skip(concat("tile ", plan.tiles[t.index].name, ": its radar grid is off the lattice"));
+      t.row0 = std::llround(r0);
+      t.col0 = std::llround(c0);
+      t.rows = grid.at("rows");
+      t.cols = grid.at("cols");
+    }
+  } catch (const json::exception& e) {
+    throw Error(concat("batch: radar mosaic: a tile's sar/metadata.json: ", e.what()));
+  }
+  // The union of the tiles' grids (lattice indices).
+  long long R0 = LLONG_MAX, C0 = LLONG_MAX, R1 = LLONG_MIN, C1 = LLONG_MIN;
+  for (const RadarTile& t : tiles) {
+    R0 = std::min(R0, t.row0), C0 = std::min(C0, t.col0);
+    R1 = std::max(R1, t.row0 + t.rows), C1 = std::max(C1, t.col0 + t.cols);
+  }
+  const long long urows = R1 - R0, ucols = C1 - C0;
+  // Owner of each pixel: the tile whose core holds its ground point on the mosaic DTM.
+  const RasterF dtm = readRasterF(dtmPath);
+  double zStart = 0;
+  {
+    std::vector<double> zs;
+    const std::size_t stride = std::max<std::size_t>(1, dtm.values.size() / 65536);
+    for (std::size_t i = 0; i < dtm.values.size(); i += stride)
+      if (!dtm.isNodata(dtm.values[i])) zs.push_back(dtm.values[i]);
+    zStart = percentile(zs, 0.5);
+  }
+  g.azimuth0 = double(R0) * g.azimuthSpacing;
+  g.range0 = double(C0) * g.rangeSpacing;
+  const double tol = 1e-4 * std::min(g.azimuthSpacing, g.rangeSpacing);
+  std::vector<int> owner(std::size_t(urows * ucols), -1);
+  std::size_t last = 0;
+  for (long long row = 0; row < urows; ++row) {
+    double z = zStart;
+    for (long long col = 0; col < ucols; ++col) {
+      auto xy = g.mapFromRadar(double(row), double(col), z);
+      bool onDtm = false;
+      for (int it = 0; it < 50; ++it) {
+        const auto h = sampleBilinear(dtm, xy[0], xy[1]);
+        if (!h) break;
+        onDtm = true;
+        const auto next = g.mapFromRadar(double(row), double(col), *h);
+        const double moved = std::hypot(next[0] - xy[0], next[1] - xy[1]);
+        xy = next;
+        z = *h;
+        if (moved < tol) break;
+      }
+      if (!onDtm) {
+        z = zStart;
+        continue;
+      }
+      auto inCore = [&](std::size_t k) {
+        const Extent& e = tiles[k].coreM;
+        return xy[0] >= e.minX && xy[0] < e.maxX && xy[1] >= e.minY && xy[1] < e.maxY;
+      };
+      std::size_t k = last;
+      if (!inCore(k)) {
+        k = tiles.size();
+        for (std::size_t j = 0; j < tiles.size(); ++j)
+          if (inCore(j)) {
+            k = j;
+            break;
+          }
+      }
+      if (k == tiles.size()) continue;
+      last = k;
+      owner[std::size_t(row * ucols + col)] = int(k);
+    }
+  }
+  // Crop to the owned pixels.
+  long long or0 = urows, oc0 = ucols, or1 = -1, oc1 = -1;
+  for (long long row = 0; row < urows; ++row)
+    for (long long col = 0; col < ucols; ++col)
+      if (owner[std::size_t(row * ucols + col)] >= 0) {
+        or0 = std::min(or0, row), or1 = std::max(or1, row);
+        oc0 = std::min(oc0, col), oc1 = std::max(oc1, col);
+      }
+  if (or1 < 0) return skip("no radar pixel has its ground point in a finished core");
+  const int rows = int(or1 - or0 + 1), cols = int(oc1 - oc0 + 1);
+  // Layers: a single run's, in its order, then any others the tiles have.
+  std::vector<std::string> names = {"intensity", "single", "double", "shadow",
+                                    "layover",   "incidence", "height", "count"};
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<std::vector<float>> layers;
+  std::size_t uncovered = 0;
+  std::vector<char> filled(std::size_t(rows) * cols, 0);
+  for (std::size_t k = 0; k < tiles.size(); ++k) {
+    RadarTile& t = tiles[k];
+    const ExrImage img = readExr(plan.tileDir(t.index) / "run" / "sar" / "image.exr");
+    if (img.rows != t.rows || img.cols != t.cols)
+      throw Error(concat(plan.tileDir(t.index).string(), "/run/sar/image.exr: ", img.rows, " x ",
+                         img.cols, " pixels, its metadata.json says ", t.rows, " x ", t.cols));
+    if (k == 0) {
+      std::vector<std::string> present;
+      for (const auto& n : names)
+        if (std::find(img.names.begin(), img.names.end(), n) != img.names.end()) present.push_back(n);
+      for (const auto& n : img.names)
+        if (std::find(names.begin(), names.end(), n) == names.end()) present.push_back(n);
+      names = present;
+      layers.assign(names.size(), std::vector<float>(std::size_t(rows) * cols, nan));
+    }
+    std::vector<const std::vector<float>*> src;
+    for (const auto& n : names) src.push_back(&img.channel(n));
+    const long long dr = t.row0 - R0 - or0, dc = t.col0 - C0 - oc0;
+    for (int r = 0; r < t.rows; ++r) {
+      const long long mr = r + dr;
+      if (mr < 0 || mr >= rows) continue;
+      for (int c = 0; c < t.cols; ++c) {
+        const long long mc = c + dc;
+        if (mc < 0 || mc >= cols) continue;
+        const std::size_t o = std::size_t((mr + or0) * ucols + (mc + oc0));
+        if (owner[o] != int(k)) continue;
+        const std::size_t to = std::size_t(mr * cols + mc), from = std::size_t(r) * t.cols + c;
+        for (std::size_t l = 0; l < names.size(); ++l) layers[l][to] = (*src[l])[from];
+        filled[to] = 1;
+        ++t.owned;
+      }
+    }
+  }
+  for (long long r = 0; r < rows; ++r)
+    for (long long c = 0; c < cols; ++c)
+      uncovered += owner[std::size_t((r + or0) * ucols + c + oc0)] >= 0 && !filled[r * cols + c];
+  // Outputs, as a single run writes them.
+  const fs::path dir = plan.outDir / "mosaic" / "sar";
+  ensureDirectory(dir);
+  std::vector<ExrLayer> exr;
+  for (std::size_t l = 0; l < names.size(); ++l) exr.push_back({names[l], layers[l].data()});
+  writeExr(dir / "image.exr", cols, rows, exr);
+  const std::size_t qi =
+      std::size_t(std::find(names.begin(), names.end(), "intensity") - names.begin());
+  const QuicklookStretch stretch =
+      writeQuicklookPng(dir / "quicklook.png", rows, cols, layers[qi < names.size() ? qi : 0]);
+  json meta = tiles[0].meta;
+  const double a0 = double(R0 + or0) * g.azimuthSpacing, r0 = double(C0 + oc0) * g.rangeSpacing;
+  meta["grid"] = {{"rows", rows},
+                  {"cols", cols},
+                  {"azimuth_spacing_m", g.azimuthSpacing},
+                  {"range_spacing_m", g.rangeSpacing},
+                  {"azimuth0_m", a0},
+                  {"range0_m", r0}};
+  meta["sensor"]["rows"] = rows;
+  meta["sensor"]["cols"] = cols;
+  meta["sensor"]["azimuth0_m"] = a0;
+  meta["sensor"]["range0_m"] = r0;
+  meta["quicklook"]["min_db"] = stretch.minDb;
+  meta["quicklook"]["max_db"] = stretch.maxDb;
+  json perTile = json::array(), stats = json::object();
+  std::size_t owned = 0;
+  for (const RadarTile& t : tiles) {
+    const std::string& name = plan.tiles[t.index].name;
+    perTile.push_back({{"tile", name},
+                       {"row_offset", t.row0 - R0 - or0},
+                       {"col_offset", t.col0 - C0 - oc0},
+                       {"rows", t.rows},
+                       {"cols", t.cols},
+                       {"pixels", t.owned}});
+    stats[name] = t.meta.value("statistics", json::object());
+    owned += t.owned;
+  }
+  meta["statistics"] = {{"tiles", stats}};
+  meta["mosaic"] = {
+      {"tiles", perTile},
+      {"pixels", std::size_t(rows) * cols},
+      {"owned_pixels", owned},
+      {"owned_but_outside_the_tile_image", uncovered},
+      {"ownership",
+       "a pixel takes the value of the tile whose core holds its ground point: its azimuth and "
+       "range line intersected with mosaic/dtm.tif"},
+      {"nodata", "NaN in every layer: the pixel's ground point lies in no finished tile's core"},
+      {"materials", "sensor.materials are the first tile's; each tile used its own"}};
+  writeFileAtomic(dir / "metadata.json", meta.dump(2) + "\n");
+  if (note) note->clear();
+  return {dir / "image.exr", dir / "quicklook.png", dir / "metadata.json"};
 }
 
 std::string formatSummary(const std::vector<TileResult>& results, double seconds) {

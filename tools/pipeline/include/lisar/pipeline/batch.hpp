@@ -47,7 +47,11 @@ struct BatchTile {
   Extent bounds;            // of the points (tile units)
   Extent core;              // bounds snapped to the core lattice (tile units)
   std::uint64_t points = 0;
-  double zLow = 0, zHigh = 0;  // 1st and 99.9th percentile of z (tile units)
+  double zLow = 0, zHigh = 0;  // 1st and 99.9th percentile of z (metres)
+  // This tile's h_max: the largest height spread (zHigh - zLow) of the tiles whose tallest
+  // object can reach its core (its own, and each neighbour's whose extent lies within that
+  // neighbour's reach, batchBufferM of its spread); and the buffer it gives (metres).
+  double hMaxM = 0, bufferM = 0;
   std::string error;        // non-empty: the tile could not be read when planning
 };
 
@@ -58,19 +62,25 @@ struct BatchPlan {
   double unitToMetre = 1;           // horizontal unit of the tiles
   double incidenceDeg = 35;
   double groundWindowM = 18;        // ground.smrf.max_window
-  double hMaxM = 0;                 // from the data
-  double bufferM = 0;               // the buffer, metres
+  double hMaxM = 0;                 // from the data: the largest tile h_max
+  double bufferM = 0;               // the largest tile buffer, metres
   double gridM = 1;                 // DTM cell
   double coreGrid = 1;              // lattice the cores are snapped to (tile units)
   std::vector<BatchTile> tiles;
 
-  double buffer() const { return bufferM / unitToMetre; }  // tile units
+  // Tile i's buffer in tile units.
+  double buffer(std::size_t i) const { return tiles.at(i).bufferM / unitToMetre; }
   std::filesystem::path tileDir(std::size_t i) const { return outDir / "tiles" / tiles.at(i).name; }
 };
 
 // The buffer (metres) for a ground window, a height range and an incidence angle: the largest of
 // the window, h·cot θ (layover reach) and h·tan θ (shadow reach), plus two DTM cells of margin.
 double batchBufferM(double groundWindowM, double hMaxM, double incidenceDeg, double gridM);
+
+// Per-tile h_max and buffer (BatchTile::hMaxM, bufferM) from the tiles' bounds, cores and z
+// spreads: a tile's tall object matters to another tile when the Chebyshev distance from its
+// extent to that tile's core is below its reach. Also sets the plan's maxima.
+void assignTileBuffers(BatchPlan& plan);
 
 // Reads every tile once (header, z percentiles) and builds the plan. Unreadable tiles are kept
 // with their error (reported as failed when run; their neighbours go on without them).
@@ -111,8 +121,20 @@ struct BatchRunOptions {
 // All tiles on `jobs` worker threads with a progress bar; failures are collected, never thrown.
 std::vector<TileResult> runTiles(const BatchPlan& plan, const BatchRunOptions& options);
 
-// VRT + merged GeoTIFF per product over the cores of the finished tiles. Returns the files.
+// VRT + merged GeoTIFF per product over the cores of the finished tiles, then the radar-geometry
+// mosaic (mosaicRadar). Returns the files.
 std::vector<std::filesystem::path> mosaicTiles(const BatchPlan& plan);
+
+// Radar-geometry mosaic for a plane-wave sensor whose tiles share the radar lattice:
+// DIR/mosaic/sar/{image.exr, quicklook.png, metadata.json}, the conventions of a single run's
+// sar/ (float32 layers, dB quicklook, grid in metadata). Each tile's run/sar/image.exr is placed
+// at its row/col offset on the lattice ((azimuth0 - A0)/da, (range0 - R0)/dr); a mosaic pixel
+// belongs to the tile whose core holds its ground point (the pixel's iso-range-azimuth line
+// intersected with the mosaic DTM, the same for every tile), so each tile is cropped to its
+// core's radar footprint and footprints neither overlap nor leave gaps. Pixels of no finished
+// core are NaN in every layer. Needs DIR/mosaic/dtm.tif. Returns the files written; none (and
+// *note says why) when no finished tile has a radar image or the grids are not on one lattice.
+std::vector<std::filesystem::path> mosaicRadar(const BatchPlan& plan, std::string* note = nullptr);
 
 // Summary table (one line per tile, totals); also written to DIR/summary.json by the CLI.
 std::string formatSummary(const std::vector<TileResult>& results, double seconds);
