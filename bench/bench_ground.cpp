@@ -2,7 +2,15 @@
 //
 //   bench_ground [--points N] [--runs R] [--pmf-points M] [--las FILE]... [--no-city] [--no-pmf]
 //                [--smrf-threshold T] [--smrf-slope S] [--smrf-window W] [--smrf-mean-passes P]
-//                [--smrf-square]
+//                [--smrf-square] [--threads T] [--no-stream] [--write-tiled N PATH]
+//
+// Every timing is given as wall seconds and process CPU seconds (user + system), with the load
+// average before and after (the machine may be shared). --threads T: SMRF / normalize threads
+// (0 = all cores). The streaming rows run the LAS-to-LAS functions the CLI uses
+// (classifyGroundLasFile -> buildDtmFromLas -> normalizeLasFile, 1 M-point chunks) on the same
+// cached file. --write-tiled N PATH: writes a LAS file of N points tiling copies of the cached
+// city side by side (streamed, bounded memory) for the peak-memory runs of the CLI under
+// /usr/bin/time -v (see docs/notes/issue-4.md), then exits.
 //
 // City (default 10 M points): the synthetic city (synth.hpp) scanned once and cached as LAS in
 // $TMPDIR; then read + SMRF + DTM (1 m) + normalize timed (median of R runs), end-to-end points
@@ -18,8 +26,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <thread>
 #include <string>
 #include <vector>
+
+#include <sys/resource.h>
 
 #include "lisar/lidar/dtm.hpp"
 #include "lisar/lidar/ground.hpp"
@@ -30,6 +41,28 @@
 namespace {
 
 lisar::SmrfOptions gSmrf;  // from the command line (defaults: the library's)
+int gThreads = 0;
+std::pair<std::size_t, std::string> gTiled;  // --write-tiled
+bool gStream = true;
+
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec) +
+         double(u.ru_stime.tv_sec) + 1e-6 * double(u.ru_stime.tv_usec);
+}
+
+std::string loadAverage() {
+  std::FILE* f = std::fopen("/proc/loadavg", "r");
+  char buf[128] = {};
+  if (f) {
+    if (!std::fgets(buf, sizeof buf, f)) buf[0] = 0;
+    std::fclose(f);
+  }
+  std::string s(buf);
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
 
 using Clock = std::chrono::steady_clock;
 double seconds(Clock::time_point a, Clock::time_point b) {
@@ -98,6 +131,69 @@ lisar::PointCloud crop(const lisar::PointCloud& c, std::size_t target) {
   return out;
 }
 
+// The LAS-to-LAS streaming functions (what `lisar ground / dtm / normalize` run on LAS).
+void streamBench(const std::filesystem::path& cache, int runs, const lisar::GroundOptions& go,
+                 const lisar::NormalizeOptions& no) {
+  const std::filesystem::path dir = cache.parent_path();
+  const auto groundPath = dir / "lisar_bench_stream_ground.las";
+  const auto normPath = dir / "lisar_bench_stream_normalized.las";
+  std::vector<double> tg, td, tn, cg, cd, cn;
+  std::size_t points = 0;
+  const std::string loadBefore = loadAverage();
+  for (int run = 0; run < runs; ++run) {
+    const auto t0 = Clock::now();
+    const double c0 = cpuSeconds();
+    points = lisar::classifyGroundLasFile(cache, groundPath, go).points;
+    const auto t1 = Clock::now();
+    const double c1 = cpuSeconds();
+    const lisar::RasterF dtm = lisar::buildDtmFromLas(groundPath, {});
+    const auto t2 = Clock::now();
+    const double c2 = cpuSeconds();
+    lisar::normalizeLasFile(groundPath, dtm, normPath, no);
+    const auto t3 = Clock::now();
+    const double c3 = cpuSeconds();
+    tg.push_back(seconds(t0, t1)), td.push_back(seconds(t1, t2)), tn.push_back(seconds(t2, t3));
+    cg.push_back(c1 - c0), cd.push_back(c2 - c1), cn.push_back(c3 - c2);
+  }
+  std::filesystem::remove(groundPath);
+  std::filesystem::remove(normPath);
+  const double n = double(points);
+  std::printf("\nstreaming, LAS file to LAS file (1 M-point chunks), median of %d runs; load "
+              "average before: %s; after: %s\n\n",
+              runs, loadBefore.c_str(), loadAverage().c_str());
+  std::printf("| stage (streamed) | wall s | CPU s | M points/s (wall) |\n| --- | --- | --- | --- |\n");
+  auto row = [&](const char* name, double s, double c) {
+    std::printf("| %s | %.3f | %.3f | %.2f |\n", name, s, c, n / s / 1e6);
+  };
+  row("ground: read x2, smrf, write", median(tg), median(cg));
+  row("dtm: read, 1 m + TIN fill", median(td), median(cd));
+  row("normalize: read, HAG, write", median(tn), median(cn));
+  row("end to end (file to file)", median(tg) + median(td) + median(tn),
+      median(cg) + median(cd) + median(cn));
+}
+
+// N points: copies of the cached city side by side (shifted by its extent), streamed.
+void writeTiled(const std::filesystem::path& cache, double extent, std::size_t target,
+                const std::filesystem::path& out) {
+  const lisar::PointCloud city = lisar::readPointCloud(cache);
+  const int side = int(std::ceil(std::sqrt(double(target) / double(city.size()))));
+  lisar::LasStreamWriter writer(out, city);
+  lisar::PointCloud tile = city;
+  std::size_t written = 0;
+  for (int k = 0; written < target; ++k) {
+    const double dx = (k % side) * extent, dy = (k / side) * extent;
+    const std::size_t n = std::min(city.size(), target - written);
+    tile = city;
+    tile.resize(n);
+    for (std::size_t i = 0; i < n; ++i) tile.x[i] += dx, tile.y[i] += dy;
+    writer.append(tile);
+    written += n;
+  }
+  writer.finish();
+  std::printf("%s: %zu points (%d tiles a side, %.0f m tiles)\n", out.c_str(), written, side,
+              extent);
+}
+
 void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
   // About 11 returns per m^2 at the default 10 pulses per m^2.
   const double extent = std::clamp(std::round(std::sqrt(double(points) / 11.0)), 100.0, 3000.0);
@@ -111,39 +207,59 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
     std::printf("scanning the synthetic city (%g m) into %s ...\n", extent, cache.c_str());
     lisar::writeLas(cache, lisar::scanCityToCloud(city));
   }
-  std::vector<double> tRead, tGround, tDtm, tNorm;
+  if (gTiled.first) return writeTiled(cache, extent, gTiled.first, gTiled.second);
+  std::vector<double> tRead, tGround, tDtm, tNorm, cRead, cGround, cDtm, cNorm;
   lisar::PointCloud cloud;
   std::vector<std::uint8_t> ground;
   lisar::RasterF dtm;
   lisar::GroundOptions go;
   go.method = lisar::GroundMethod::Smrf;
   go.smrf = gSmrf;
+  go.smrf.threads = gThreads;
+  lisar::NormalizeOptions no;
+  no.threads = gThreads;
+  const std::string loadBefore = loadAverage();
   for (int run = 0; run < runs; ++run) {
     const auto t0 = Clock::now();
+    const double c0 = cpuSeconds();
     cloud = lisar::readPointCloud(cache);
     const auto t1 = Clock::now();
+    const double c1 = cpuSeconds();
     ground = lisar::classifyGround(cloud, go).isGround;
     const auto t2 = Clock::now();
+    const double c2 = cpuSeconds();
     dtm = lisar::buildDtm(cloud, {}, &ground);
     const auto t3 = Clock::now();
-    lisar::normalizeHeights(cloud, dtm);
+    const double c3 = cpuSeconds();
+    lisar::normalizeHeights(cloud, dtm, no);
     const auto t4 = Clock::now();
+    const double c4 = cpuSeconds();
     tRead.push_back(seconds(t0, t1));
     tGround.push_back(seconds(t1, t2));
     tDtm.push_back(seconds(t2, t3));
     tNorm.push_back(seconds(t3, t4));
+    cRead.push_back(c1 - c0);
+    cGround.push_back(c2 - c1);
+    cDtm.push_back(c3 - c2);
+    cNorm.push_back(c4 - c3);
   }
   const double n = double(cloud.size());
   const double total = median(tRead) + median(tGround) + median(tDtm) + median(tNorm);
-  std::printf("\n## synthetic city %g m x %g m, %zu points, median of %d runs\n\n", extent, extent,
-              cloud.size(), runs);
-  std::printf("| stage | seconds | M points/s |\n| --- | --- | --- |\n");
-  auto row = [&](const char* name, double s) { std::printf("| %s | %.3f | %.2f |\n", name, s, n / s / 1e6); };
-  row("read LAS", median(tRead));
-  row("ground (smrf)", median(tGround));
-  row("dtm 1 m + TIN fill", median(tDtm));
-  row("normalize", median(tNorm));
-  row("end to end", total);
+  const double cpuTotal = median(cRead) + median(cGround) + median(cDtm) + median(cNorm);
+  std::printf("\n## synthetic city %g m x %g m, %zu points, median of %d runs, threads %d "
+              "(0 = all %u cores)\n\nload average before: %s; after: %s\n\n",
+              extent, extent, cloud.size(), runs, gThreads, std::thread::hardware_concurrency(),
+              loadBefore.c_str(), loadAverage().c_str());
+  std::printf("| stage (in memory) | wall s | CPU s | M points/s (wall) |\n| --- | --- | --- | --- |\n");
+  auto row = [&](const char* name, double s, double c) {
+    std::printf("| %s | %.3f | %.3f | %.2f |\n", name, s, c, n / s / 1e6);
+  };
+  row("read LAS", median(tRead), median(cRead));
+  row("ground (smrf)", median(tGround), median(cGround));
+  row("dtm 1 m + TIN fill", median(tDtm), median(cDtm));
+  row("normalize", median(tNorm), median(cNorm));
+  row("end to end", total, cpuTotal);
+  if (gStream) streamBench(cache, runs, go, no);
 
   const std::vector<std::uint8_t> ref = referenceGround(cloud, true);
   std::printf("\n| scene | method | Type I | Type II | total | time | speed |\n");
@@ -253,6 +369,8 @@ int main(int argc, char** argv) {
   int runs = 3;
   bool city = true, withPmf = true;
   std::vector<std::string> las;
+  std::size_t tiledPoints = 0;
+  std::string tiledPath;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&] {
@@ -273,12 +391,23 @@ int main(int argc, char** argv) {
     else if (a == "--smrf-window") gSmrf.maxWindow = std::stod(next());
     else if (a == "--smrf-mean-passes") gSmrf.meanPasses = std::stoi(next());
     else if (a == "--smrf-square") gSmrf.squareWindows = true;
+    else if (a == "--threads") gThreads = std::stoi(next());
+    else if (a == "--no-stream") gStream = false;
+    else if (a == "--write-tiled") {
+      tiledPoints = std::size_t(std::stod(next()));
+      tiledPath = next();
+    }
     else {
       std::fprintf(stderr, "bench_ground: unknown option %s\n", a.c_str());
       return 2;
     }
   }
   try {
+    if (tiledPoints) {
+      gTiled = {tiledPoints, tiledPath};
+      cityBench(points, 0, 0);
+      return 0;
+    }
     for (const auto& f : las) lasBench(f, withPmf);
     if (city) cityBench(points, runs, withPmf ? pmfPoints : 0);
   } catch (const std::exception& e) {

@@ -35,15 +35,18 @@ lisar::tools::Action setup(CLI::App& sub) {
     o->dtm.fillHoles = !o->noFill;
     lisar::ReadOptions read;
     if (!o->crs.empty()) read.crsOverride = lisar::Crs::fromUserString(o->crs);
-    const lisar::PointCloud cloud = lisar::readPointCloud(o->in, read);
     lisar::DtmStats stats;
-    const lisar::RasterF dtm = lisar::buildDtm(cloud, o->dtm, nullptr, &stats);
-    lisar::writeDtm(o->out, dtm, cloud.crs.verticalUnits());
+    // LAS is streamed in chunks (memory: the raster and a chunk); PCD/PLY are read whole.
+    const lisar::RasterF dtm =
+        lisar::isLasFile(o->in)
+            ? lisar::buildDtmFromLas(o->in, o->dtm, read, &stats)
+            : lisar::buildDtm(lisar::readPointCloud(o->in, read), o->dtm, nullptr, &stats);
+    lisar::writeDtm(o->out, dtm, stats.verticalUnits);
     std::printf(
         "dtm: %d x %d cells of %g m, %zu ground points, %zu cells with ground, %zu TIN-filled, "
         "%zu nodata; z in %s\n",
         dtm.cols, dtm.rows, o->dtm.resolution, stats.groundPoints, stats.cellsWithGround,
-        stats.cellsFilled, stats.cellsNodata, cloud.crs.verticalUnits().c_str());
+        stats.cellsFilled, stats.cellsNodata, stats.verticalUnits.c_str());
     return 0;
   };
 }

@@ -1,5 +1,7 @@
 // lisar ground IN -o OUT.las: class 2 for ground, every point kept in input order.
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "command_registry.hpp"
@@ -14,6 +16,25 @@ struct Opts {
   bool compare = false;
   lisar::GroundOptions ground;
 };
+
+bool isLasPath(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".las";
+}
+
+void report(lisar::GroundMethod method, std::size_t ground, std::size_t points,
+            std::size_t candidates) {
+  std::printf("ground: method %s, %zu of %zu points ground (%.2f%%), %zu candidates\n",
+              lisar::toString(method).c_str(), ground, points,
+              100.0 * double(ground) / double(points), candidates);
+}
+
+void compareLine(const lisar::GroundErrors& e) {
+  std::printf("compare: type I %.2f%%, type II %.2f%%, total %.2f%% (%zu ground, %zu object)\n",
+              100 * e.typeI(), 100 * e.typeII(), 100 * e.total(), e.referenceGround,
+              e.referenceObject);
+}
 
 lisar::tools::Action setup(CLI::App& sub) {
   auto o = std::make_shared<Opts>();
@@ -56,6 +77,15 @@ lisar::tools::Action setup(CLI::App& sub) {
     o->ground.method = lisar::groundMethodFromString(o->method);
     lisar::ReadOptions read;
     if (!o->crs.empty()) read.crsOverride = lisar::Crs::fromUserString(o->crs);
+    if (o->ground.method != lisar::GroundMethod::Pmf && lisar::isLasFile(o->in) &&
+        isLasPath(o->out)) {
+      // LAS to LAS: streamed in chunks (memory bounded by the rasters and a chunk).
+      const lisar::GroundFileResult r =
+          lisar::classifyGroundLasFile(o->in, o->out, o->ground, read, o->compare);
+      report(r.methodUsed, r.groundCount, r.points, r.candidates);
+      if (o->compare) compareLine(r.comparison);
+      return 0;
+    }
     lisar::PointCloud cloud = lisar::readPointCloud(o->in, read);
     std::vector<std::uint8_t> reference;
     if (o->compare) {
@@ -65,15 +95,8 @@ lisar::tools::Action setup(CLI::App& sub) {
       for (std::size_t i = 0; i < cloud.size(); ++i) reference[i] = cloud.classification[i] == 2;
     }
     const lisar::GroundResult result = lisar::classifyGround(cloud, o->ground);
-    std::printf("ground: method %s, %zu of %zu points ground (%.2f%%), %zu candidates\n",
-                lisar::toString(result.methodUsed).c_str(), result.groundCount, cloud.size(),
-                100.0 * double(result.groundCount) / double(cloud.size()), result.candidates);
-    if (o->compare) {
-      const lisar::GroundErrors e = lisar::compareGround(reference, result.isGround);
-      std::printf("compare: type I %.2f%%, type II %.2f%%, total %.2f%% (%zu ground, %zu object)\n",
-                  100 * e.typeI(), 100 * e.typeII(), 100 * e.total(), e.referenceGround,
-                  e.referenceObject);
-    }
+    report(result.methodUsed, result.groundCount, cloud.size(), result.candidates);
+    if (o->compare) compareLine(lisar::compareGround(reference, result.isGround));
     lisar::applyGroundClasses(cloud, result.isGround);
     lisar::writePointCloud(o->out, cloud);
     return 0;

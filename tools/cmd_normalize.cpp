@@ -1,5 +1,7 @@
 // lisar normalize IN --dtm dtm.tif -o OUT.las: HeightAboveGround (float32, metres) per point.
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "command_registry.hpp"
@@ -27,18 +29,25 @@ lisar::tools::Action setup(CLI::App& sub) {
   return [o] {
     lisar::ReadOptions read;
     if (!o->crs.empty()) read.crsOverride = lisar::Crs::fromUserString(o->crs);
-    lisar::PointCloud cloud = lisar::readPointCloud(o->in, read);
     const lisar::RasterF dtm = lisar::readRasterF(o->dtm);
-    const lisar::NormalizeResult r = lisar::normalizeHeights(cloud, dtm, o->normalize);
+    std::string ext = std::filesystem::path(o->out).extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const bool stream = lisar::isLasFile(o->in) && ext == ".las";
+    // LAS to LAS is streamed in chunks (memory: the DTM and a chunk, whatever the file's size).
+    lisar::PointCloud cloud;
+    const lisar::NormalizeResult r =
+        stream ? lisar::normalizeLasFile(o->in, dtm, o->out, o->normalize, read)
+               : lisar::normalizeHeights(cloud = lisar::readPointCloud(o->in, read), dtm,
+                                         o->normalize);
     if (r.withoutGround)
       std::fprintf(stderr,
                    "lisar: warning: %zu of %zu points lie outside %s or over its nodata: %s\n",
                    r.withoutGround, r.points, o->dtm.c_str(),
                    o->normalize.replaceZ ? "removed (--replace-z)"
                                          : "HeightAboveGround = -9999 (nodata)");
-    lisar::writePointCloud(o->out, cloud);
-    std::printf("normalize: %zu points written, %zu without ground height\n", cloud.size(),
-                r.withoutGround);
+    if (!stream) lisar::writePointCloud(o->out, cloud);
+    std::printf("normalize: %zu points written, %zu without ground height\n",
+                r.points - r.removed, r.withoutGround);
     return 0;
   };
 }

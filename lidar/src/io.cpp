@@ -52,6 +52,14 @@ Format detect(const std::filesystem::path& path) {
 
 }  // namespace
 
+bool isLasFile(const std::filesystem::path& path) {
+  try {
+    return detect(path) == Format::Las;
+  } catch (const Error&) {
+    return false;
+  }
+}
+
 PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& options) {
   const Format format = detect(path);
   switch (format) {

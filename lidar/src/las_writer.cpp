@@ -23,45 +23,174 @@ struct FileCloser {
   void operator()(std::FILE* f) const { std::fclose(f); }
 };
 
-class LasWriter {
+// Validation, header and record encoding for one output file; writeLas and LasStreamWriter
+// both use it (writeLas = one chunk, with the offset computed from the whole cloud first).
+class LasEncoder {
  public:
-  LasWriter(const std::filesystem::path& path, const PointCloud& cloud,
-            const LasWriteOptions& options)
-      : path_(path), cloud_(cloud), options_(options) {}
-
-  void write() {
-    validateOptions();
-    validateArrays();
-    computeQuantisation();
+  LasEncoder(const std::filesystem::path& path, const PointCloud& layout,
+             const LasWriteOptions& options)
+      : path_(path), options_(options) {
+    crsWkt_ = layout.crs.empty() ? std::string() : layout.crs.wkt();
+    for (const auto& e : layout.extra)
+      extra_.push_back({e.name, e.description, e.lasType, {}, e.noData});
+    validateOptions(!layout.red.empty() || !layout.green.empty() || !layout.blue.empty());
     validateExtra();
-    AtomicOutput out(path_);
-    std::unique_ptr<std::FILE, FileCloser> file(std::fopen(out.tempPath().c_str(), "wb"));
-    if (!file) fail(concat("cannot create ", out.tempPath().string()));
-    const std::string head = headerAndVlrs();
-    put(file.get(), head.data(), head.size());
-    writePoints(file.get());
-    std::FILE* raw = file.release();
-    if (std::fflush(raw) != 0 || std::ferror(raw)) {
-      std::fclose(raw);
-      fail("write failed (disk full?)");
-    }
-    if (std::fclose(raw) != 0) fail("write failed on close (disk full?)");
-    out.commit();
+    for (int a = 0; a < 3; ++a) scale_[a] = options_.scale[a];
+    if (options_.offset) setOffset(*options_.offset);
+    qmin_.fill(std::numeric_limits<std::int64_t>::max());
+    qmax_.fill(std::numeric_limits<std::int64_t>::min());
   }
 
- private:
   [[noreturn]] void fail(const std::string& what) const {
     throw Error(concat(path_.string(), ": ", what));
   }
-  void put(std::FILE* f, const void* data, std::size_t bytes) const {
-    if (bytes && std::fwrite(data, 1, bytes, f) != bytes) fail("write failed (disk full?)");
+
+  // The whole-cloud offset of writeLas: the floor of the minimum, after the NaN and int32 range
+  // checks (the offending point named).
+  void offsetFromCloud(const PointCloud& cloud) {
+    const std::vector<double>* axes[3] = {&cloud.x, &cloud.y, &cloud.z};
+    const std::size_t n = cloud.size();
+    std::array<double, 3> offset{};
+    for (int a = 0; a < 3; ++a) {
+      const auto& v = *axes[a];
+      if (v.size() != n) break;  // validateArrays reports it
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!std::isfinite(v[i])) fail(concat("point ", i, ": ", kAxis[a], " is ", v[i]));
+        lo = std::min(lo, v[i]);
+        hi = std::max(hi, v[i]);
+      }
+      offset[a] = options_.offset ? (*options_.offset)[a] : n ? std::floor(lo) : 0.0;
+      if (n == 0) continue;
+      const double qlo = std::nearbyint((lo - offset[a]) / scale_[a]);
+      const double qhi = std::nearbyint((hi - offset[a]) / scale_[a]);
+      if (qlo < kMin32 || qhi > kMax32) {
+        const double bad = qlo < kMin32 ? lo : hi;
+        std::size_t index = 0;
+        while (index < n && v[index] != bad) ++index;
+        fail(concat("point ", index, ": ", kAxis[a], " = ", bad, " does not fit a 32-bit LAS ",
+                    "integer at scale ", scale_[a], " and offset ", offset[a]));
+      }
+    }
+    setOffset(offset);
   }
 
-  void validateOptions() {
+  void setOffset(const std::array<double, 3>& offset) {
+    for (int a = 0; a < 3; ++a) {
+      if (!std::isfinite(offset[a])) fail(concat(kAxis[a], " offset is not finite"));
+      offset_[a] = offset[a];
+    }
+    offsetSet_ = true;
+  }
+
+  double offset(int axis) const { return offset_[axis]; }
+  std::uint64_t count() const { return count_; }
+
+  // Checks and encodes points [start, start + n) of a chunk into `buffer` (record bytes);
+  // updates counts and bounds. The arrays are checked when start is 0.
+  void encodeChunk(const PointCloud& c, std::size_t start, std::size_t n,
+                   std::vector<unsigned char>& buffer) {
+    if (start == 0) validateArrays(c);
+    if (!offsetSet_) {
+      std::array<double, 3> offset{};
+      const std::vector<double>* axes[3] = {&c.x, &c.y, &c.z};
+      for (int a = 0; a < 3; ++a) {
+        double lo = std::numeric_limits<double>::infinity();
+        for (double v : *axes[a])
+          if (std::isfinite(v)) lo = std::min(lo, v);
+        offset[a] = std::isfinite(lo) ? std::floor(lo) : 0.0;
+      }
+      setOffset(offset);
+    }
+    validateExtraValues(c, start, n);
+    buffer.assign(n * std::size_t(recordLength_), 0);
+    encode(c, start, n, buffer.data());
+    if (!c.returnNumber.empty()) {
+      for (std::size_t i = start; i < start + n; ++i)
+        if (const std::uint8_t r = c.returnNumber[i]; r >= 1 && r <= 15) ++byReturn_[r - 1];
+    } else {
+      byReturn_[0] += n;  // written as single returns
+    }
+    count_ += n;
+  }
+
+  std::string headerAndVlrs() const {
+    std::string vlrs;
+    std::uint32_t vlrCount = 0;
+    if (!crsWkt_.empty()) {
+      std::string wkt = crsWkt_;
+      wkt.push_back('\0');  // the spec asks for a null-terminated string
+      if (wkt.size() > 65535) fail("CRS WKT longer than one VLR can hold");
+      vlrs += vlr("LASF_Projection", las::kRecordWkt, "OGC WKT coordinate system", wkt);
+      ++vlrCount;
+    }
+    if (!extra_.empty()) {
+      vlrs += vlr("LASF_Spec", las::kRecordExtraBytes, "extra bytes", extraBytesPayload());
+      ++vlrCount;
+    }
+    const int headerSize = las::minimumHeaderSize(minor_);
+    std::string out(headerSize, '\0');
+    auto* h = reinterpret_cast<unsigned char*>(out.data());
+    std::memcpy(h, "LASF", 4);
+    std::uint16_t encoding = minor_ == 4 ? las::kGlobalEncodingWkt : 0;
+    if (options_.adjustedGpsTime) encoding |= 1u;
+    store<std::uint16_t>(h + las::hdr::kGlobalEncoding, encoding);
+    h[las::hdr::kVersionMajor] = 1;
+    h[las::hdr::kVersionMinor] = static_cast<unsigned char>(minor_);
+    las::putFixedString(h + las::hdr::kSystemId, 32, options_.systemId);
+    las::putFixedString(h + las::hdr::kGeneratingSoftware, 32, options_.generatingSoftware);
+    std::uint16_t day = options_.creationDay, year = options_.creationYear;
+    if (day == 0 && year == 0) {
+      const std::time_t now = std::time(nullptr);
+      std::tm utc{};
+      gmtime_r(&now, &utc);
+      day = static_cast<std::uint16_t>(utc.tm_yday + 1);
+      year = static_cast<std::uint16_t>(utc.tm_year + 1900);
+    }
+    store<std::uint16_t>(h + las::hdr::kCreationDay, day);
+    store<std::uint16_t>(h + las::hdr::kCreationYear, year);
+    store<std::uint16_t>(h + las::hdr::kHeaderSize, static_cast<std::uint16_t>(headerSize));
+    const std::uint64_t offsetToPoints = headerSize + vlrs.size();
+    store<std::uint32_t>(h + las::hdr::kOffsetToPoints, static_cast<std::uint32_t>(offsetToPoints));
+    store<std::uint32_t>(h + las::hdr::kNumberOfVlrs, vlrCount);
+    h[las::hdr::kPointFormat] = static_cast<unsigned char>(pf_);
+    store<std::uint16_t>(h + las::hdr::kRecordLength, static_cast<std::uint16_t>(recordLength_));
+
+    const std::uint64_t n = count_;
+    // LAS 1.4 point formats 6-10 must leave the legacy counts at zero.
+    const bool legacy = pf_ < 6 && n <= std::numeric_limits<std::uint32_t>::max();
+    if (!legacy && minor_ < 4) fail(concat(n, " points do not fit a LAS 1.", minor_, " file"));
+    if (legacy) {
+      store<std::uint32_t>(h + las::hdr::kLegacyPointCount, static_cast<std::uint32_t>(n));
+      for (int r = 0; r < 5; ++r)
+        store<std::uint32_t>(h + las::hdr::kLegacyPointsByReturn + 4 * r,
+                             static_cast<std::uint32_t>(byReturn_[r]));
+    }
+    for (int a = 0; a < 3; ++a) {
+      const double lo = n ? double(qmin_[a]) * scale_[a] + offset_[a] : 0.0;
+      const double hi = n ? double(qmax_[a]) * scale_[a] + offset_[a] : 0.0;
+      store<double>(h + las::hdr::kScale + 8 * a, scale_[a]);
+      store<double>(h + las::hdr::kOffset + 8 * a, offsetSet_ ? offset_[a] : 0.0);
+      store<double>(h + las::hdr::kMaxX + 16 * a, hi);
+      store<double>(h + las::hdr::kMinX + 16 * a, lo);
+    }
+    if (minor_ == 4) {
+      store<std::uint64_t>(h + las::hdr::kPointCount, n);
+      for (int r = 0; r < 15; ++r)
+        store<std::uint64_t>(h + las::hdr::kPointsByReturn + 8 * r, byReturn_[r]);
+    }
+    return out + vlrs;
+  }
+
+ private:
+  static constexpr const char* kAxis[3] = {"x", "y", "z"};
+  static constexpr double kMin32 = std::numeric_limits<std::int32_t>::min();
+  static constexpr double kMax32 = std::numeric_limits<std::int32_t>::max();
+
+  void validateOptions(bool rgb) {
     minor_ = options_.versionMinor;
     if (minor_ < 0 || minor_ > 4)
       fail(concat("cannot write LAS 1.", minor_, ": lisar writes LAS 1.0-1.4"));
-    const bool rgb = !cloud_.red.empty() || !cloud_.green.empty() || !cloud_.blue.empty();
     pf_ = options_.pointFormat;
     if (pf_ < 0) pf_ = minor_ == 4 ? (rgb ? 7 : 6) : (rgb && minor_ >= 2 ? 3 : 1);
     if (pf_ > kMaxPointFormatForMinor[minor_])
@@ -72,74 +201,45 @@ class LasWriter {
         fail(concat("LAS scale factor ", options_.scale[a], " must be positive and finite"));
     if (options_.generatingSoftware.size() > 32)
       fail("generating software name is longer than the 32 bytes LAS allows");
+    if (options_.systemId.size() > 32) fail("system id is longer than the 32 bytes LAS allows");
     recordLength_ = las::kPointFormatSize[pf_];
   }
 
-  void validateArrays() const {
-    const std::size_t n = cloud_.size();
+  void validateArrays(const PointCloud& c) const {
+    const std::size_t n = c.size();
     auto check = [&](std::size_t size, const char* name) {
       if (size != 0 && size != n)
         fail(concat("attribute '", name, "' has ", size, " values for ", n, " points"));
     };
-    if (cloud_.y.size() != n || cloud_.z.size() != n)
-      fail(concat("x, y, z have ", n, ", ", cloud_.y.size(), ", ", cloud_.z.size(), " values"));
-    check(cloud_.intensity.size(), "intensity");
-    check(cloud_.returnNumber.size(), "returnNumber");
-    check(cloud_.numberOfReturns.size(), "numberOfReturns");
-    check(cloud_.classification.size(), "classification");
-    check(cloud_.gpsTime.size(), "gpsTime");
-    check(cloud_.scanAngleDeg.size(), "scanAngleDeg");
-    check(cloud_.userData.size(), "userData");
-    check(cloud_.pointSourceId.size(), "pointSourceId");
-    check(cloud_.red.size(), "red");
-    check(cloud_.green.size(), "green");
-    check(cloud_.blue.size(), "blue");
-    for (const auto& e : cloud_.extra)
+    if (c.y.size() != n || c.z.size() != n)
+      fail(concat("x, y, z have ", n, ", ", c.y.size(), ", ", c.z.size(), " values"));
+    check(c.intensity.size(), "intensity");
+    check(c.returnNumber.size(), "returnNumber");
+    check(c.numberOfReturns.size(), "numberOfReturns");
+    check(c.classification.size(), "classification");
+    check(c.gpsTime.size(), "gpsTime");
+    check(c.scanAngleDeg.size(), "scanAngleDeg");
+    check(c.userData.size(), "userData");
+    check(c.pointSourceId.size(), "pointSourceId");
+    check(c.red.size(), "red");
+    check(c.green.size(), "green");
+    check(c.blue.size(), "blue");
+    if (c.extra.size() != extra_.size())
+      fail(concat("a chunk has ", c.extra.size(), " extra dimensions, the file was opened with ",
+                  extra_.size()));
+    for (std::size_t d = 0; d < extra_.size(); ++d) {
+      const auto& e = c.extra[d];
+      if (e.name != extra_[d].name || e.lasType != extra_[d].lasType)
+        fail(concat("extra dimension ", d, " of a chunk is '", e.name,
+                    "', the file was opened with '", extra_[d].name, "'"));
       if (e.values.size() != n)
         fail(concat("extra dimension '", e.name, "' has ", e.values.size(), " values for ", n,
                     " points"));
-  }
-
-  // Offsets, bounds (of the quantised values, so the header matches the records exactly) and
-  // the int32 range check.
-  void computeQuantisation() {
-    const std::vector<double>* axes[3] = {&cloud_.x, &cloud_.y, &cloud_.z};
-    static const char* const names[3] = {"x", "y", "z"};
-    const std::size_t n = cloud_.size();
-    for (int a = 0; a < 3; ++a) {
-      const auto& v = *axes[a];
-      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!std::isfinite(v[i])) fail(concat("point ", i, ": ", names[a], " is ", v[i]));
-        lo = std::min(lo, v[i]);
-        hi = std::max(hi, v[i]);
-      }
-      scale_[a] = options_.scale[a];
-      if (options_.offset) {
-        offset_[a] = (*options_.offset)[a];
-        if (!std::isfinite(offset_[a])) fail(concat(names[a], " offset is not finite"));
-      } else {
-        offset_[a] = n ? std::floor(lo) : 0.0;
-      }
-      if (n == 0) continue;
-      const double qlo = std::nearbyint((lo - offset_[a]) / scale_[a]);
-      const double qhi = std::nearbyint((hi - offset_[a]) / scale_[a]);
-      constexpr double kMin = std::numeric_limits<std::int32_t>::min();
-      constexpr double kMax = std::numeric_limits<std::int32_t>::max();
-      if (qlo < kMin || qhi > kMax) {
-        const double bad = qlo < kMin ? lo : hi;
-        std::size_t index = 0;
-        while (index < n && v[index] != bad) ++index;
-        fail(concat("point ", index, ": ", names[a], " = ", bad, " does not fit a 32-bit LAS ",
-                    "integer at scale ", scale_[a], " and offset ", offset_[a]));
-      }
-      min_[a] = qlo * scale_[a] + offset_[a];
-      max_[a] = qhi * scale_[a] + offset_[a];
     }
   }
 
   void validateExtra() {
-    for (const auto& e : cloud_.extra) {
+    for (const auto& e : extra_) {
       if (e.name.empty() || e.name.size() > 32)
         fail(concat("extra dimension name '", e.name, "' must have 1-32 characters"));
       if (e.description.size() > 32)
@@ -147,20 +247,24 @@ class LasWriter {
       if (las::eb::typeSize(e.lasType) == 0)
         fail(concat("extra dimension '", e.name, "': LAS data type ", int(e.lasType),
                     " is not one of 1-10"));
-      if (!las::eb::isFloat(e.lasType)) {
-        const auto [lo, hi] = integerRange(e.lasType);
-        for (std::size_t i = 0; i < e.values.size(); ++i) {
-          const double v = e.values[i];
-          if (!(v >= lo && v <= hi))  // NaN fails too
-            fail(concat("point ", i, ": extra dimension '", e.name, "' = ", v,
-                        " does not fit LAS data type ", int(e.lasType)));
-        }
-      }
       recordLength_ += las::eb::typeSize(e.lasType);
     }
-    if (cloud_.extra.size() * las::kExtraBytesDescriptorSize > 65535)
-      fail(concat(cloud_.extra.size(), " extra dimensions do not fit one extra-bytes VLR"));
+    if (extra_.size() * las::kExtraBytesDescriptorSize > 65535)
+      fail(concat(extra_.size(), " extra dimensions do not fit one extra-bytes VLR"));
     if (recordLength_ > 65535) fail("point record longer than 65535 bytes");
+  }
+
+  void validateExtraValues(const PointCloud& c, std::size_t start, std::size_t n) const {
+    for (const auto& e : c.extra) {
+      if (las::eb::isFloat(e.lasType)) continue;
+      const auto [lo, hi] = integerRange(e.lasType);
+      for (std::size_t i = start; i < start + n; ++i) {
+        const double v = e.values[i];
+        if (!(v >= lo && v <= hi))  // NaN fails too
+          fail(concat("point ", count_ + (i - start), ": extra dimension '", e.name, "' = ", v,
+                      " does not fit LAS data type ", int(e.lasType)));
+      }
+    }
   }
 
   static std::pair<double, double> integerRange(int type) {
@@ -188,9 +292,9 @@ class LasWriter {
   }
 
   std::string extraBytesPayload() const {
-    std::string out(cloud_.extra.size() * las::kExtraBytesDescriptorSize, '\0');
-    for (std::size_t d = 0; d < cloud_.extra.size(); ++d) {
-      const auto& e = cloud_.extra[d];
+    std::string out(extra_.size() * las::kExtraBytesDescriptorSize, '\0');
+    for (std::size_t d = 0; d < extra_.size(); ++d) {
+      const auto& e = extra_[d];
       auto* p = reinterpret_cast<unsigned char*>(out.data()) + d * las::kExtraBytesDescriptorSize;
       p[las::eb::kDataType] = e.lasType;
       std::uint8_t opts = 0;
@@ -211,128 +315,60 @@ class LasWriter {
     return out;
   }
 
-  std::string headerAndVlrs() {
-    std::string vlrs;
-    std::uint32_t vlrCount = 0;
-    if (!cloud_.crs.empty()) {
-      std::string wkt = cloud_.crs.wkt();
-      wkt.push_back('\0');  // the spec asks for a null-terminated string
-      if (wkt.size() > 65535) fail("CRS WKT longer than one VLR can hold");
-      vlrs += vlr("LASF_Projection", las::kRecordWkt, "OGC WKT coordinate system", wkt);
-      ++vlrCount;
-    }
-    if (!cloud_.extra.empty()) {
-      vlrs += vlr("LASF_Spec", las::kRecordExtraBytes, "extra bytes", extraBytesPayload());
-      ++vlrCount;
-    }
-    const int headerSize = las::minimumHeaderSize(minor_);
-    std::string out(headerSize, '\0');
-    auto* h = reinterpret_cast<unsigned char*>(out.data());
-    std::memcpy(h, "LASF", 4);
-    store<std::uint16_t>(h + las::hdr::kGlobalEncoding, minor_ == 4 ? las::kGlobalEncodingWkt : 0);
-    h[las::hdr::kVersionMajor] = 1;
-    h[las::hdr::kVersionMinor] = static_cast<unsigned char>(minor_);
-    las::putFixedString(h + las::hdr::kSystemId, 32, "lisar");
-    las::putFixedString(h + las::hdr::kGeneratingSoftware, 32, options_.generatingSoftware);
-    const std::time_t now = std::time(nullptr);
-    std::tm utc{};
-    gmtime_r(&now, &utc);
-    store<std::uint16_t>(h + las::hdr::kCreationDay, static_cast<std::uint16_t>(utc.tm_yday + 1));
-    store<std::uint16_t>(h + las::hdr::kCreationYear,
-                         static_cast<std::uint16_t>(utc.tm_year + 1900));
-    store<std::uint16_t>(h + las::hdr::kHeaderSize, static_cast<std::uint16_t>(headerSize));
-    const std::uint64_t offsetToPoints = headerSize + vlrs.size();
-    store<std::uint32_t>(h + las::hdr::kOffsetToPoints, static_cast<std::uint32_t>(offsetToPoints));
-    store<std::uint32_t>(h + las::hdr::kNumberOfVlrs, vlrCount);
-    h[las::hdr::kPointFormat] = static_cast<unsigned char>(pf_);
-    store<std::uint16_t>(h + las::hdr::kRecordLength, static_cast<std::uint16_t>(recordLength_));
-
-    const std::uint64_t n = cloud_.size();
-    std::array<std::uint64_t, 15> byReturn{};
-    if (!cloud_.returnNumber.empty()) {
-      for (std::uint8_t r : cloud_.returnNumber)
-        if (r >= 1 && r <= 15) ++byReturn[r - 1];
-    } else {
-      byReturn[0] = n;  // written as single returns
-    }
-    // LAS 1.4 point formats 6-10 must leave the legacy counts at zero.
-    const bool legacy = pf_ < 6 && n <= std::numeric_limits<std::uint32_t>::max();
-    if (!legacy && minor_ < 4) fail(concat(n, " points do not fit a LAS 1.", minor_, " file"));
-    if (legacy) {
-      store<std::uint32_t>(h + las::hdr::kLegacyPointCount, static_cast<std::uint32_t>(n));
-      for (int r = 0; r < 5; ++r)
-        store<std::uint32_t>(h + las::hdr::kLegacyPointsByReturn + 4 * r,
-                             static_cast<std::uint32_t>(byReturn[r]));
-    }
-    for (int a = 0; a < 3; ++a) {
-      store<double>(h + las::hdr::kScale + 8 * a, scale_[a]);
-      store<double>(h + las::hdr::kOffset + 8 * a, offset_[a]);
-      store<double>(h + las::hdr::kMaxX + 16 * a, max_[a]);
-      store<double>(h + las::hdr::kMinX + 16 * a, min_[a]);
-    }
-    if (minor_ == 4) {
-      store<std::uint64_t>(h + las::hdr::kPointCount, n);
-      for (int r = 0; r < 15; ++r)
-        store<std::uint64_t>(h + las::hdr::kPointsByReturn + 8 * r, byReturn[r]);
-    }
-    return out + vlrs;
-  }
-
-  void writePoints(std::FILE* f) const {
-    const std::size_t n = cloud_.size();
-    std::vector<unsigned char> buffer;
-    for (std::size_t start = 0; start < n; start += kBlockPoints) {
-      const std::size_t count = std::min(kBlockPoints, n - start);
-      buffer.assign(count * recordLength_, 0);
-      encode(buffer.data(), start, count);
-      put(f, buffer.data(), buffer.size());
-    }
-  }
-
   template <class V>
   static auto at(const std::vector<V>& v, std::size_t i, V fallback) {
     return v.empty() ? fallback : v[i];
   }
 
-  void encode(unsigned char* buf, std::size_t start, std::size_t count) const {
-    const auto& c = cloud_;
+  void encode(const PointCloud& c, std::size_t start, std::size_t count, unsigned char* buf) {
     const bool extended = las::isExtended(pf_);
     const int maxReturn = extended ? 15 : 7;
     const int base = las::kPointFormatSize[pf_];
+    const std::vector<double>* axes[3] = {&c.x, &c.y, &c.z};
     for (std::size_t k = 0; k < count; ++k) {
       const std::size_t i = start + k;
+      const std::uint64_t index = count_ + k;
       unsigned char* p = buf + k * recordLength_;
-      store<std::int32_t>(p, quantise(c.x[i], 0));
-      store<std::int32_t>(p + 4, quantise(c.y[i], 1));
-      store<std::int32_t>(p + 8, quantise(c.z[i], 2));
+      for (int a = 0; a < 3; ++a) {
+        const double v = (*axes[a])[i];
+        if (!std::isfinite(v)) fail(concat("point ", index, ": ", kAxis[a], " is ", v));
+        const double q = std::nearbyint((v - offset_[a]) / scale_[a]);
+        if (!(q >= kMin32 && q <= kMax32))
+          fail(concat("point ", index, ": ", kAxis[a], " = ", v, " does not fit a 32-bit LAS ",
+                      "integer at scale ", scale_[a], " and offset ", offset_[a]));
+        const auto qi = static_cast<std::int32_t>(q);
+        store<std::int32_t>(p + 4 * a, qi);
+        qmin_[a] = std::min<std::int64_t>(qmin_[a], qi);
+        qmax_[a] = std::max<std::int64_t>(qmax_[a], qi);
+      }
       store<std::uint16_t>(p + 12, at(c.intensity, i, std::uint16_t{0}));
       const int rn = at(c.returnNumber, i, std::uint8_t{1});
       const int nr = at(c.numberOfReturns, i, std::uint8_t{1});
       if (rn > maxReturn || nr > maxReturn)
-        fail(concat("point ", i, ": return number ", rn, " / number of returns ", nr,
+        fail(concat("point ", index, ": return number ", rn, " / number of returns ", nr,
                     " does not fit point format ", pf_, " (at most ", maxReturn, ")"));
       const int cls = at(c.classification, i, std::uint8_t{0});
       const double scanDeg = at(c.scanAngleDeg, i, 0.0f);
-      if (!std::isfinite(scanDeg)) fail(concat("point ", i, ": scan angle is ", scanDeg));
+      if (!std::isfinite(scanDeg)) fail(concat("point ", index, ": scan angle is ", scanDeg));
       if (extended) {
         p[14] = static_cast<unsigned char>(rn | (nr << 4));
         p[16] = static_cast<unsigned char>(cls);
         p[17] = at(c.userData, i, std::uint8_t{0});
         const double steps = std::nearbyint(scanDeg / las::kExtendedScanAngleStep);
         if (steps < -32768 || steps > 32767)
-          fail(concat("point ", i, ": scan angle ", scanDeg, " degrees does not fit LAS 1.4"));
+          fail(concat("point ", index, ": scan angle ", scanDeg, " degrees does not fit LAS 1.4"));
         store<std::int16_t>(p + 18, static_cast<std::int16_t>(steps));
         store<std::uint16_t>(p + 20, at(c.pointSourceId, i, std::uint16_t{0}));
         store<double>(p + 22, at(c.gpsTime, i, 0.0));
       } else {
         if (cls > 31)
-          fail(concat("point ", i, ": classification ", cls, " does not fit point format ", pf_,
+          fail(concat("point ", index, ": classification ", cls, " does not fit point format ", pf_,
                       " (at most 31)"));
         p[14] = static_cast<unsigned char>(rn | (nr << 3));
         p[15] = static_cast<unsigned char>(cls);
         const double rank = std::nearbyint(scanDeg);
         if (rank < -128 || rank > 127)
-          fail(concat("point ", i, ": scan angle ", scanDeg, " degrees does not fit point format ",
+          fail(concat("point ", index, ": scan angle ", scanDeg, " degrees does not fit point format ",
                       pf_));
         p[16] = static_cast<unsigned char>(static_cast<std::int8_t>(rank));
         p[17] = at(c.userData, i, std::uint8_t{0});
@@ -354,10 +390,6 @@ class LasWriter {
     }
   }
 
-  std::int32_t quantise(double v, int axis) const {
-    return static_cast<std::int32_t>(std::nearbyint((v - offset_[axis]) / scale_[axis]));
-  }
-
   static void encodeExtra(unsigned char* p, int type, double v) {
     switch (type) {
       case 1: store<std::uint8_t>(p, static_cast<std::uint8_t>(std::nearbyint(v))); break;
@@ -374,17 +406,96 @@ class LasWriter {
   }
 
   std::filesystem::path path_;
-  const PointCloud& cloud_;
-  const LasWriteOptions& options_;
+  LasWriteOptions options_;
+  std::string crsWkt_;
+  std::vector<ExtraDimension> extra_;  // layout only (no values)
   int minor_ = 4, pf_ = 6, recordLength_ = 0;
-  double scale_[3]{}, offset_[3]{}, min_[3]{}, max_[3]{};
+  double scale_[3]{}, offset_[3]{};
+  bool offsetSet_ = false;
+  std::uint64_t count_ = 0;
+  std::array<std::uint64_t, 15> byReturn_{};
+  std::array<std::int64_t, 3> qmin_{}, qmax_{};
 };
 
 }  // namespace
 
+struct LasStreamWriter::Impl {
+  Impl(const std::filesystem::path& path, const PointCloud& layout,
+       const LasWriteOptions& options)
+      : encoder(path, layout, options), out(path) {}
+  LasEncoder encoder;
+  AtomicOutput out;
+  std::FILE* file = nullptr;
+  std::size_t headSize = 0;
+  std::vector<unsigned char> buffer;
+
+  void put(const void* data, std::size_t bytes) {
+    if (bytes && std::fwrite(data, 1, bytes, file) != bytes)
+      encoder.fail("write failed (disk full?)");
+  }
+};
+
+LasStreamWriter::LasStreamWriter(const std::filesystem::path& path, const PointCloud& layout,
+                                 const LasWriteOptions& options)
+    : impl_(std::make_unique<Impl>(path, layout, options)) {
+  Impl& m = *impl_;
+  m.file = std::fopen(m.out.tempPath().c_str(), "wb");
+  if (!m.file) m.encoder.fail(concat("cannot create ", m.out.tempPath().string()));
+  const std::string head = m.encoder.headerAndVlrs();  // placeholder, rewritten by finish()
+  m.headSize = head.size();
+  m.put(head.data(), head.size());
+}
+
+LasStreamWriter::~LasStreamWriter() {
+  if (impl_ && impl_->file) std::fclose(impl_->file);  // the AtomicOutput removes the temp file
+}
+
+void LasStreamWriter::append(const PointCloud& chunk) {
+  Impl& m = *impl_;
+  if (!m.file) m.encoder.fail("append after finish");
+  // Encoded in blocks so the record buffer stays small whatever the chunk size.
+  std::size_t start = 0;
+  do {
+    const std::size_t n = std::min(kBlockPoints, chunk.size() - start);
+    m.encoder.encodeChunk(chunk, start, n, m.buffer);
+    m.put(m.buffer.data(), m.buffer.size());
+    start += n;
+  } while (start < chunk.size());
+}
+
+void LasStreamWriter::finish() {
+  Impl& m = *impl_;
+  if (!m.file) m.encoder.fail("finish called twice");
+  const std::string head = m.encoder.headerAndVlrs();
+  LISAR_CHECK(head.size() == m.headSize);
+  if (std::fseek(m.file, 0, SEEK_SET) != 0) m.encoder.fail("seek failed");
+  m.put(head.data(), head.size());
+  std::FILE* f = m.file;
+  m.file = nullptr;
+  if (std::fflush(f) != 0 || std::ferror(f)) {
+    std::fclose(f);
+    m.encoder.fail("write failed (disk full?)");
+  }
+  if (std::fclose(f) != 0) m.encoder.fail("write failed on close (disk full?)");
+  m.out.commit();
+}
+
+std::uint64_t LasStreamWriter::pointCount() const { return impl_->encoder.count(); }
+
 void writeLas(const std::filesystem::path& path, const PointCloud& cloud,
               const LasWriteOptions& options) {
-  LasWriter(path, cloud, options).write();
+  LasWriteOptions o = options;
+  {
+    // The offset (and the NaN / range errors) from the whole cloud before anything is created.
+    LasEncoder probe(path, cloud, options);
+    probe.offsetFromCloud(cloud);
+    std::array<double, 3> offset{};
+    for (int a = 0; a < 3; ++a) offset[a] = probe.offset(a);
+    o.offset = offset;
+  }
+  LasStreamWriter writer(path, cloud, o);
+  writer.append(cloud);
+  writer.finish();
 }
 
 }  // namespace lisar

@@ -4,19 +4,35 @@
 #include <cstddef>
 
 #include "lisar/core/error.hpp"
+#include "../parallel_rows.hpp"
 #include "lisar/lidar/ground_grid.hpp"
 
 namespace lisar::grid {
 namespace {
 
 // Applies `pick` (min or max) over a 3x3 cross (odd k) or a 3x3 square (even k).
+constexpr int kRowBlock = 32;
+
+// fn(r) for every row, by blocks of rows over `threads` threads.
+template <class Fn>
+void forRows(int rows, int threads, Fn&& fn) {
+  const int blocks = (rows + kRowBlock - 1) / kRowBlock;
+  if (threads == 1 || blocks <= 1) {
+    for (int r = 0; r < rows; ++r) fn(r);
+    return;
+  }
+  synth::parallelRows(blocks, threads, [&](int b) {
+    for (int r = b * kRowBlock; r < std::min(rows, (b + 1) * kRowBlock); ++r) fn(r);
+  });
+}
+
 template <class Pick>
 void morphStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k,
-               Pick pick) {
+               Pick pick, int threads) {
   LISAR_CHECK(in.size() == std::size_t(cols) * rows);
   out.resize(in.size());
   if (k % 2 == 1) {
-    for (int r = 0; r < rows; ++r) {
+    forRows(rows, threads, [&](int r) {
       const float* row = in.data() + std::size_t(r) * cols;
       const float* up = r > 0 ? row - cols : nullptr;
       const float* down = r + 1 < rows ? row + cols : nullptr;
@@ -29,13 +45,16 @@ void morphStep(const std::vector<float>& in, std::vector<float>& out, int cols, 
         if (down) v = pick(v, down[c]);
         o[c] = v;
       }
-    }
+    });
     return;
   }
   // Square: separable, rows then columns.
-  static thread_local std::vector<float> tmp;
+  // One buffer per calling thread; the workers write rows of the caller's (a thread_local
+  // named inside the lambdas would be each worker's own).
+  static thread_local std::vector<float> buffer;
+  std::vector<float>& tmp = buffer;
   tmp.resize(in.size());
-  for (int r = 0; r < rows; ++r) {
+  forRows(rows, threads, [&](int r) {
     const float* row = in.data() + std::size_t(r) * cols;
     float* t = tmp.data() + std::size_t(r) * cols;
     for (int c = 0; c < cols; ++c) {
@@ -44,8 +63,8 @@ void morphStep(const std::vector<float>& in, std::vector<float>& out, int cols, 
       if (c + 1 < cols) v = pick(v, row[c + 1]);
       t[c] = v;
     }
-  }
-  for (int r = 0; r < rows; ++r) {
+  });
+  forRows(rows, threads, [&](int r) {
     const float* t = tmp.data() + std::size_t(r) * cols;
     const float* up = r > 0 ? t - cols : nullptr;
     const float* down = r + 1 < rows ? t + cols : nullptr;
@@ -56,7 +75,7 @@ void morphStep(const std::vector<float>& in, std::vector<float>& out, int cols, 
       if (down) v = pick(v, down[c]);
       o[c] = v;
     }
-  }
+  });
 }
 
 // Running min/max over a window of 2r+1 samples of one line (van Herk / Gil-Werman): the line is
@@ -108,12 +127,116 @@ void dilateSquare(const std::vector<float>& in, std::vector<float>& out, int col
                [](float a, float b) { return std::max(a, b); });
 }
 
-void erodeStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k) {
-  morphStep(in, out, cols, rows, k, [](float a, float b) { return std::min(a, b); });
+void erodeStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k,
+               int threads) {
+  morphStep(in, out, cols, rows, k, [](float a, float b) { return std::min(a, b); }, threads);
 }
 
-void dilateStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k) {
-  morphStep(in, out, cols, rows, k, [](float a, float b) { return std::max(a, b); });
+void dilateStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k,
+                int threads) {
+  morphStep(in, out, cols, rows, k, [](float a, float b) { return std::max(a, b); }, threads);
+}
+
+namespace {
+
+// out(r, c) = max over t in [-k, k] of in(r + t, c + t * dc), dc in {-1, 0, 1}, on a pc x pr
+// grid, by van Herk / Gil-Werman along the lines with blocks of w = 2k + 1 ROWS: g is the
+// running max from each block's first row, h from its last row, and a window is one block's
+// suffix and the next one's prefix. Rows of a block depend only on that block, so blocks run
+// in parallel; every sweep is along rows (contiguous). Values within k of the grid's border
+// may come out low (the line leaves the grid): callers pad the grid so those never matter.
+void lineMaxDown(const std::vector<float>& in, std::vector<float>& out, int pc, int pr, int dc,
+                 int k, int threads, std::vector<float>& g, std::vector<float>& h) {
+  const int w = 2 * k + 1;
+  const std::size_t cells = std::size_t(pc) * pr;
+  g.resize(cells);
+  h.resize(cells);
+  out.resize(cells);
+  const int blocks = (pr + w - 1) / w;
+  auto blockBody = [&](int b) {
+    const int r0 = b * w, r1 = std::min(pr, r0 + w);
+    std::copy_n(in.data() + std::size_t(r0) * pc, pc, g.data() + std::size_t(r0) * pc);
+    for (int r = r0 + 1; r < r1; ++r) {
+      const float* src = in.data() + std::size_t(r) * pc;
+      const float* prev = g.data() + std::size_t(r - 1) * pc;
+      float* dst = g.data() + std::size_t(r) * pc;
+      for (int c = 0; c < pc; ++c) {
+        const int pcCol = c - dc;
+        dst[c] = (pcCol >= 0 && pcCol < pc) ? std::max(prev[pcCol], src[c]) : src[c];
+      }
+    }
+    std::copy_n(in.data() + std::size_t(r1 - 1) * pc, pc, h.data() + std::size_t(r1 - 1) * pc);
+    for (int r = r1 - 2; r >= r0; --r) {
+      const float* src = in.data() + std::size_t(r) * pc;
+      const float* next = h.data() + std::size_t(r + 1) * pc;
+      float* dst = h.data() + std::size_t(r) * pc;
+      for (int c = 0; c < pc; ++c) {
+        const int ncCol = c + dc;
+        dst[c] = (ncCol >= 0 && ncCol < pc) ? std::max(next[ncCol], src[c]) : src[c];
+      }
+    }
+  };
+  if (threads == 1 || blocks <= 1)
+    for (int b = 0; b < blocks; ++b) blockBody(b);
+  else
+    synth::parallelRows(blocks, threads, blockBody);
+  forRows(pr, threads, [&](int r) {
+    float* dst = out.data() + std::size_t(r) * pc;
+    const int ra = r - k, rb = r + k;
+    for (int c = 0; c < pc; ++c) {
+      float v = -INFINITY;
+      const int ca = c - k * dc, cb = c + k * dc;
+      if (ra >= 0 && ca >= 0 && ca < pc) v = h[std::size_t(ra) * pc + ca];
+      if (rb < pr && cb >= 0 && cb < pc) v = std::max(v, g[std::size_t(rb) * pc + cb]);
+      dst[c] = v;
+    }
+  });
+}
+
+}  // namespace
+
+// The octagon of radius r is the Minkowski sum of floor(r/2) 3x3 squares (the even steps) and
+// ceil(r/2) crosses (the odd steps): a (2a+1) square and a diamond of radius b. The square is
+// two van Herk line passes (rows, columns); a diamond of radius 2k+1 is the two diagonal lines
+// of half-length k (the same-parity cells) plus one cross (2k+2: two crosses). Each pass is
+// O(1) per cell whatever the radius, so a dilation costs ~6 passes instead of r. On a grid
+// padded by 2r cells of -inf (the sequence then equals the one-shot dilation exactly, and the
+// padding ignores cells outside the grid as dilateStep does), min/max only: bit-identical.
+void dilateOctagon(const std::vector<float>& in, std::vector<float>& out, int cols, int rows,
+                   int radius, int threads) {
+  LISAR_CHECK(in.size() == std::size_t(cols) * rows);
+  if (radius <= 0) {
+    out = in;
+    return;
+  }
+  const int a = radius / 2, b = radius - a, k = (b - 1) / 2;
+  const int m = 2 * radius, pc = cols + 2 * m, pr = rows + 2 * m;
+  std::vector<float> p(std::size_t(pc) * pr, -INFINITY), q, g, h;
+  for (int r = 0; r < rows; ++r)
+    std::copy_n(in.data() + std::size_t(r) * cols, cols,
+                p.data() + std::size_t(r + m) * pc + m);
+  auto maxOf = [](float x, float y) { return std::max(x, y); };
+  if (a > 0) {
+    q.resize(p.size());
+    forRows(pr, threads, [&](int r) {
+      thread_local std::vector<float> lp, lg, lh;
+      runningLine(p.data() + std::size_t(r) * pc, 1, q.data() + std::size_t(r) * pc, pc, a,
+                  -INFINITY, maxOf, lp, lg, lh);
+    });
+    lineMaxDown(q, p, pc, pr, 0, a, threads, g, h);
+  }
+  if (k > 0) {
+    lineMaxDown(p, q, pc, pr, 1, k, threads, g, h);
+    lineMaxDown(q, p, pc, pr, -1, k, threads, g, h);
+  }
+  for (int cross = 0; cross < (b % 2 == 0 ? 2 : 1); ++cross) {
+    dilateStep(p, q, pc, pr, 1, threads);
+    p.swap(q);
+  }
+  out.resize(in.size());
+  for (int r = 0; r < rows; ++r)
+    std::copy_n(p.data() + std::size_t(r + m) * pc + m, cols,
+                out.data() + std::size_t(r) * cols);
 }
 
 std::vector<float> open(const std::vector<float>& in, int cols, int rows, int radius) {

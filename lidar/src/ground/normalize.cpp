@@ -1,7 +1,10 @@
 // Height above ground (see normalize.hpp).
 #include "lisar/lidar/normalize.hpp"
 
+#include <atomic>
 #include <cmath>
+
+#include "../parallel_rows.hpp"
 
 #include "lisar/core/error.hpp"
 
@@ -37,17 +40,24 @@ NormalizeResult normalizeHeights(PointCloud& cloud, const RasterF& dtm,
   hag->values.assign(n, kHeightAboveGroundNodata);
   std::vector<std::uint8_t> keep;
   if (options.replaceZ) keep.assign(n, 1);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::optional<double> g = groundHeightAt(dtm, cloud.x[i], cloud.y[i]);
-    if (!g || !std::isfinite(cloud.z[i])) {
-      ++result.withoutGround;
-      if (options.replaceZ) keep[i] = 0;
-      continue;
+  std::atomic<std::size_t> without{0};
+  double* values = hag->values.data();
+  detail::parallelBlocks(n, options.threads, 1 << 15, [&](std::size_t b, std::size_t e) {
+    std::size_t missing = 0;
+    for (std::size_t i = b; i < e; ++i) {
+      const std::optional<double> g = groundHeightAt(dtm, cloud.x[i], cloud.y[i]);
+      if (!g || !std::isfinite(cloud.z[i])) {
+        ++missing;
+        if (options.replaceZ) keep[i] = 0;
+        continue;
+      }
+      const double dz = cloud.z[i] - *g;
+      values[i] = dz * v2m;
+      if (options.replaceZ) cloud.z[i] = dz;
     }
-    const double dz = cloud.z[i] - *g;
-    hag->values[i] = dz * v2m;
-    if (options.replaceZ) cloud.z[i] = dz;
-  }
+    without += missing;
+  });
+  result.withoutGround = without;
   if (options.replaceZ && result.withoutGround) {
     // Compact every attribute array in place, keeping order.
     auto compact = [&](auto& v) {
@@ -65,6 +75,48 @@ NormalizeResult normalizeHeights(PointCloud& cloud, const RasterF& dtm,
     result.removed = result.withoutGround;
   }
   return result;
+}
+
+LasWriteOptions sameQuantisation(const LasHeaderInfo& header) {
+  LasWriteOptions o;
+  if (header.scale[0] > 0 && header.scale[1] > 0 && header.scale[2] > 0) {
+    for (int a = 0; a < 3; ++a) o.scale[a] = header.scale[a];
+    o.offset = std::array<double, 3>{header.offset[0], header.offset[1], header.offset[2]};
+  }
+  return o;
+}
+
+NormalizeResult normalizeLasFile(const std::filesystem::path& in, const RasterF& dtm,
+                                 const std::filesystem::path& out,
+                                 const NormalizeOptions& options, const ReadOptions& read,
+                                 std::size_t chunkPoints) {
+  if (dtm.cols <= 0 || dtm.rows <= 0) throw Error("normalize: the DTM is empty");
+  NormalizeResult total;
+  LasHeaderInfo header;
+  std::optional<LasStreamWriter> writer;
+  PointCloud work;
+  readLasChunked(
+      in, chunkPoints,
+      [&](const PointCloud& chunk) {
+        work = chunk;
+        const NormalizeResult r = normalizeHeights(work, dtm, options);
+        total.points += r.points;
+        total.withoutGround += r.withoutGround;
+        total.removed += r.removed;
+        if (!writer) {
+          writer.emplace(out, work, sameQuantisation(header));
+        }
+        writer->append(work);
+      },
+      read, &header);
+  if (!writer) {  // no points: the in-memory path writes the (empty) file with its layout
+    PointCloud cloud = readPointCloud(in, read);
+    total = normalizeHeights(cloud, dtm, options);
+    writeLas(out, cloud);
+    return total;
+  }
+  writer->finish();
+  return total;
 }
 
 }  // namespace lisar

@@ -8,15 +8,20 @@
 //      is an object;
 //   4. provisional DEM ZIpro: ZImin without objects (and empty cells), inpainted again;
 //   5. a point is ground when |z - ZIpro(x, y)| (bilinear) <= threshold + scalar * slope(ZIpro).
-// Everything runs in metres (grid relative to the candidates' minimum corner, z relative to
-// their lowest point, as float), so feet-based CRSs use the same defaults.
+// Everything runs in metres (z relative to the lowest candidate, as float), so feet-based CRSs
+// use the same defaults. The grid is aligned to multiples of the cell in native coordinates
+// (smrf_raster.hpp), so a crop or a tile of a cloud sees the same cells as the whole cloud.
+// Threads (SmrfOptions::threads) split raster rows and point blocks; every cell and every point
+// is computed the same way whatever the thread count.
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include "../parallel_rows.hpp"
 #include "lisar/core/error.hpp"
 #include "lisar/lidar/ground.hpp"
 #include "lisar/lidar/ground_grid.hpp"
+#include "smrf_raster.hpp"
 
 namespace lisar {
 namespace {
@@ -25,141 +30,233 @@ void checkOption(bool ok, const char* name, double value, const char* rule) {
   if (!ok) throw Error(concat("smrf: ", name, " must be ", rule, " (got ", value, ")"));
 }
 
+constexpr double kMaxCells = 4e8;
+constexpr std::size_t kPointBlock = 1 << 15;
+
 }  // namespace
 
-std::vector<std::uint8_t> smrfGround(const PointCloud& cloud,
-                                     const std::vector<std::uint8_t>& candidates,
-                                     const SmrfOptions& o) {
+namespace detail {
+
+SmrfRaster::SmrfRaster(const SmrfOptions& o, double h2m, double v2m)
+    : o_(o), h2m_(h2m), v2m_(v2m) {
   checkOption(o.cell > 0 && std::isfinite(o.cell), "cell", o.cell, "> 0");
   checkOption(o.slope >= 0 && std::isfinite(o.slope), "slope", o.slope, ">= 0");
   checkOption(o.maxWindow >= 0 && std::isfinite(o.maxWindow), "window", o.maxWindow, ">= 0");
   checkOption(o.threshold >= 0 && std::isfinite(o.threshold), "threshold", o.threshold, ">= 0");
   checkOption(o.scalar >= 0 && std::isfinite(o.scalar), "scalar", o.scalar, ">= 0");
-  const std::size_t n = cloud.size();
-  LISAR_CHECK(candidates.size() == n);
-  std::vector<std::uint8_t> ground(n, 0);
+  checkOption(o.threads >= 0, "threads", o.threads, ">= 0");
+  cellNative_ = o.cell / h2m;
+  threads_ = o.threads;
+}
 
-  const double h2m = cloud.crs.horizontalToMetre(), v2m = cloud.crs.verticalToMetre();
-  const double cellNative = o.cell / h2m;
-  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY, minZ = INFINITY;
-  std::size_t used = 0;
-  auto usable = [&](std::size_t i) {
-    return candidates[i] && std::isfinite(cloud.x[i]) && std::isfinite(cloud.y[i]) &&
-           std::isfinite(cloud.z[i]);
-  };
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!usable(i)) continue;
-    ++used;
-    minX = std::min(minX, cloud.x[i]);
-    maxX = std::max(maxX, cloud.x[i]);
-    minY = std::min(minY, cloud.y[i]);
-    maxY = std::max(maxY, cloud.y[i]);
-    minZ = std::min(minZ, cloud.z[i]);
+bool SmrfRaster::usable(const PointCloud& c, const std::vector<std::uint8_t>& cand,
+                        std::size_t i) const {
+  return cand[i] && std::isfinite(c.x[i]) && std::isfinite(c.y[i]) && std::isfinite(c.z[i]);
+}
+
+void SmrfRaster::grow(std::int64_t c0, std::int64_t r0, std::int64_t c1, std::int64_t r1) {
+  if (!zmin_.empty()) {
+    c0 = std::min(c0, c0_), r0 = std::min(r0, r0_);
+    c1 = std::max(c1, c0_ + cols_ - 1), r1 = std::max(r1, r0_ + rows_ - 1);
   }
-  if (used == 0) return ground;
-  const double colsD = std::floor((maxX - minX) / cellNative) + 1;
-  const double rowsD = std::floor((maxY - minY) / cellNative) + 1;
-  if (colsD * rowsD > 4e8)
-    throw Error(concat("smrf: a raster of ", colsD, " x ", rowsD, " cells at cell ", o.cell,
+  const double colsD = double(c1 - c0 + 1), rowsD = double(r1 - r0 + 1);
+  if (colsD * rowsD > kMaxCells)
+    throw Error(concat("smrf: a raster of ", colsD, " x ", rowsD, " cells at cell ", o_.cell,
                        " m is too large; use a larger cell or tile the input"));
-  const int cols = int(colsD), rows = int(rowsD);
-  const std::size_t cells = std::size_t(cols) * rows;
+  std::vector<double> next(std::size_t(colsD) * std::size_t(rowsD), NAN);
+  for (int r = 0; r < rows_; ++r)
+    for (int c = 0; c < cols_; ++c)
+      next[std::size_t(r0_ + r - r0) * std::size_t(colsD) + std::size_t(c0_ + c - c0)] =
+          zmin_[std::size_t(r) * cols_ + c];
+  zmin_.swap(next);
+  c0_ = c0, r0_ = r0, cols_ = int(colsD), rows_ = int(rowsD);
+}
 
-  auto cellOf = [&](std::size_t i) {
-    const int c = std::min(int((cloud.x[i] - minX) / cellNative), cols - 1);
-    const int r = std::min(int((cloud.y[i] - minY) / cellNative), rows - 1);
-    return std::size_t(r) * cols + c;
-  };
-  // 1. Minimum surface (metres above the lowest candidate).
-  std::vector<float> zMin(cells, NAN);
+void SmrfRaster::expect(double minX, double minY, double maxX, double maxY) {
+  if (!(std::isfinite(minX) && std::isfinite(minY) && std::isfinite(maxX) &&
+        std::isfinite(maxY) && minX <= maxX && minY <= maxY))
+    return;
+  const auto c0 = std::int64_t(std::floor(minX / cellNative_));
+  const auto c1 = std::int64_t(std::floor(maxX / cellNative_));
+  const auto r0 = std::int64_t(std::floor(minY / cellNative_));
+  const auto r1 = std::int64_t(std::floor(maxY / cellNative_));
+  if (double(c1 - c0 + 1) * double(r1 - r0 + 1) <= kMaxCells) grow(c0, r0, c1, r1);
+}
+
+void SmrfRaster::addMinimum(const PointCloud& c, const std::vector<std::uint8_t>& cand) {
+  LISAR_CHECK(cand.size() == c.size());
+  const std::size_t n = c.size();
+  std::int64_t c0 = std::numeric_limits<std::int64_t>::max(), r0 = c0;
+  std::int64_t c1 = std::numeric_limits<std::int64_t>::min(), r1 = c1;
+  bool any = false;
   for (std::size_t i = 0; i < n; ++i) {
-    if (!usable(i)) continue;
-    const float z = float((cloud.z[i] - minZ) * v2m);
-    float& cell = zMin[cellOf(i)];
-    if (!(cell <= z)) cell = z;  // NaN compares false: the first point fills the cell
+    if (!usable(c, cand, i)) continue;
+    const auto ci = std::int64_t(std::floor(c.x[i] / cellNative_));
+    const auto ri = std::int64_t(std::floor(c.y[i] / cellNative_));
+    c0 = std::min(c0, ci), c1 = std::max(c1, ci), r0 = std::min(r0, ri), r1 = std::max(r1, ri);
+    any = true;
   }
+  if (!any) return;
+  if (zmin_.empty() || c0 < c0_ || r0 < r0_ || c1 >= c0_ + cols_ || r1 >= r0_ + rows_)
+    grow(c0, r0, c1, r1);
+  if (used_ == 0) {
+    minC_ = c0, maxC_ = c1, minR_ = r0, maxR_ = r1;
+    minZ_ = INFINITY;
+  } else {
+    minC_ = std::min(minC_, c0), maxC_ = std::max(maxC_, c1);
+    minR_ = std::min(minR_, r0), maxR_ = std::max(maxR_, r1);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!usable(c, cand, i)) continue;
+    ++used_;
+    const auto ci = std::int64_t(std::floor(c.x[i] / cellNative_)) - c0_;
+    const auto ri = std::int64_t(std::floor(c.y[i] / cellNative_)) - r0_;
+    double& cell = zmin_[std::size_t(ri) * cols_ + std::size_t(ci)];
+    if (!(cell <= c.z[i])) cell = c.z[i];  // NaN compares false: the first point fills the cell
+    minZ_ = std::min(minZ_, c.z[i]);
+  }
+}
+
+std::size_t SmrfRaster::cellOf(double x, double y) const {
+  const auto c = std::clamp<std::int64_t>(std::int64_t(std::floor(x / cellNative_)) - gc0_, 0,
+                                          gcols_ - 1);
+  const auto r = std::clamp<std::int64_t>(std::int64_t(std::floor(y / cellNative_)) - gr0_, 0,
+                                          grows_ - 1);
+  return std::size_t(r) * gcols_ + std::size_t(c);
+}
+
+void SmrfRaster::build() {
+  LISAR_CHECK(used_ > 0);
+  gc0_ = minC_, gr0_ = minR_;
+  gcols_ = int(maxC_ - minC_ + 1), grows_ = int(maxR_ - minR_ + 1);
+  const int cols = gcols_, rows = grows_;
+  const std::size_t cells = std::size_t(cols) * rows;
+  // 1. Minimum surface (metres above the lowest candidate).
+  zMinGrid_.assign(cells, NAN);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const double z = zmin_[std::size_t(gr0_ - r0_ + r) * cols_ + std::size_t(gc0_ - c0_ + c)];
+      if (!std::isnan(z)) zMinGrid_[std::size_t(r) * cols + c] = float((z - minZ_) * v2m_);
+    }
+  std::vector<double>().swap(zmin_);
   // 2. Inpainting.
-  std::vector<float> surface = zMin;
+  std::vector<float> surface = zMinGrid_;
   grid::inpaint(surface, cols, rows);
-  const std::vector<float> surface0 = surface;
   // 3. Progressive opening.
-  const int maxRadius = int(std::ceil(o.maxWindow / o.cell - 1e-9));
+  const int maxRadius = int(std::ceil(o_.maxWindow / o_.cell - 1e-9));
   std::vector<std::uint8_t> object(cells, 0);
-  if (o.squareWindows) {
+  auto flag = [&](const std::vector<float>& previous, const std::vector<float>& opening,
+                  int radius) {
+    const float threshold = float(o_.slope * o_.cell * radius);
+    for (std::size_t c = 0; c < cells; ++c)
+      if (previous[c] - opening[c] > threshold) object[c] = 1;
+  };
+  if (o_.squareWindows) {
     // Square windows by van Herk / Gil-Werman: O(cells) per radius whatever its size.
+    const std::vector<float> surface0 = surface;
     std::vector<float> erosion, opening;
     std::vector<float>& previous = surface;  // surface of the previous step (reused in place)
     for (int radius = 1; radius <= maxRadius; ++radius) {
       grid::erodeSquare(surface0, erosion, cols, rows, radius);
       grid::dilateSquare(erosion, opening, cols, rows, radius);
-      const float threshold = float(o.slope * o.cell * radius);
-      for (std::size_t c = 0; c < cells; ++c)
-        if (previous[c] - opening[c] > threshold) object[c] = 1;
+      flag(previous, opening, radius);
       previous.swap(opening);
     }
   } else {
-    // Octagons (near-disks, as Pingel's disk): erosion grows by one step per radius; the
-    // dilation back costs `radius` steps, so the whole filter is O(maxRadius^2 / 2) passes.
-    std::vector<float> erosion = surface, nextErosion, opening, tmp;
+    // Octagons (near-disks, as Pingel's disk): the erosion grows by one step per radius; the
+    // dilation back by the whole octagon is decomposed (grid::dilateOctagon: a square by van
+    // Herk and a diamond from two diagonal lines), a few passes per radius whatever its size.
+    std::vector<float> erosion = surface, nextErosion, opening;
     std::vector<float>& previous = surface;
     for (int radius = 1; radius <= maxRadius; ++radius) {
-      grid::erodeStep(erosion, nextErosion, cols, rows, radius);
+      grid::erodeStep(erosion, nextErosion, cols, rows, radius, threads_);
       erosion.swap(nextErosion);
-      opening = erosion;
-      for (int k = 1; k <= radius; ++k) {
-        grid::dilateStep(opening, tmp, cols, rows, k);
-        opening.swap(tmp);
-      }
-      const float threshold = float(o.slope * o.cell * radius);
-      for (std::size_t c = 0; c < cells; ++c)
-        if (previous[c] - opening[c] > threshold) object[c] = 1;
+      grid::dilateOctagon(erosion, opening, cols, rows, radius, threads_);
+      flag(previous, opening, radius);
       previous.swap(opening);
     }
   }
   // 4. Provisional ground surface.
-  std::vector<float> provisional = zMin;
+  reference_ = zMinGrid_;
   for (std::size_t c = 0; c < cells; ++c)
-    if (object[c]) provisional[c] = NAN;
-  if (!grid::inpaint(provisional, cols, rows)) {
-    provisional = zMin;  // every cell an object cannot happen (the lowest cell never is)
-    grid::inpaint(provisional, cols, rows);
+    if (object[c]) reference_[c] = NAN;
+  if (!grid::inpaint(reference_, cols, rows)) {
+    reference_ = zMinGrid_;  // every cell an object cannot happen (the lowest cell never is)
+    grid::inpaint(reference_, cols, rows);
   }
-  // 5. Classification by the distance to the provisional surface.
-  auto classify = [&](const std::vector<float>& reference) {
-    const std::vector<float> slope = grid::slope(reference, cols, rows, o.cell);
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!usable(i)) continue;
-      const double fc = std::clamp((cloud.x[i] - minX) / cellNative - 0.5, 0.0, double(cols - 1));
-      const double fr = std::clamp((cloud.y[i] - minY) / cellNative - 0.5, 0.0, double(rows - 1));
+  slope_ = grid::slope(reference_, cols, rows, o_.cell);
+}
+
+void SmrfRaster::classify(const PointCloud& c, const std::vector<std::uint8_t>& cand,
+                          std::vector<std::uint8_t>& ground) const {
+  LISAR_CHECK(cand.size() == c.size());
+  ground.assign(c.size(), 0);
+  if (reference_.empty()) return;
+  const int cols = gcols_, rows = grows_;
+  detail::parallelBlocks(c.size(), threads_, kPointBlock, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      if (!usable(c, cand, i)) continue;
+      const double fc = std::clamp(c.x[i] / cellNative_ - double(gc0_) - 0.5, 0.0,
+                                   double(cols - 1));
+      const double fr = std::clamp(c.y[i] / cellNative_ - double(gr0_) - 0.5, 0.0,
+                                   double(rows - 1));
       const int c0 = int(fc), r0 = int(fr);
       const int c1 = std::min(c0 + 1, cols - 1), r1 = std::min(r0 + 1, rows - 1);
       const double wc = fc - c0, wr = fr - r0;
-      auto at = [&](int c, int r) { return double(reference[std::size_t(r) * cols + c]); };
+      auto at = [&](int cc, int rr) { return double(reference_[std::size_t(rr) * cols + cc]); };
       const double surfaceZ = (1 - wr) * ((1 - wc) * at(c0, r0) + wc * at(c1, r0)) +
                               wr * ((1 - wc) * at(c0, r1) + wc * at(c1, r1));
-      const double z = (cloud.z[i] - minZ) * v2m;
-      const double allowed = o.threshold + o.scalar * slope[cellOf(i)];
+      const double z = (c.z[i] - minZ_) * v2m_;
+      const double allowed = o_.threshold + o_.scalar * slope_[cellOf(c.x[i], c.y[i])];
       ground[i] = std::fabs(z - surfaceZ) <= allowed;
     }
-  };
-  classify(provisional);
+  });
+}
+
+void SmrfRaster::beginMean() {
+  meanSum_.assign(reference_.size(), 0.0);
+  meanCount_.assign(reference_.size(), 0);
+}
+
+void SmrfRaster::addMean(const PointCloud& c, const std::vector<std::uint8_t>& ground) {
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (ground[i]) {
+      const std::size_t k = cellOf(c.x[i], c.y[i]);
+      meanSum_[k] += (c.z[i] - minZ_) * v2m_;
+      ++meanCount_[k];
+    }
+}
+
+bool SmrfRaster::endMean() {
+  // Refinement (a lisar extension, not in Pingel et al.): the minimum surface sits about
+  // 1.5 sigma below rough ground (lawns), so its upper tail fails the threshold; the mean of
+  // the accepted ground points per cell is an unbiased surface to classify against again.
+  std::vector<float> mean(reference_.size(), NAN);
+  for (std::size_t k = 0; k < mean.size(); ++k)
+    if (meanCount_[k]) mean[k] = float(meanSum_[k] / meanCount_[k]);
+  if (!grid::inpaint(mean, gcols_, grows_)) return false;
+  reference_.swap(mean);
+  slope_ = grid::slope(reference_, gcols_, grows_, o_.cell);
+  return true;
+}
+
+}  // namespace detail
+
+std::vector<std::uint8_t> smrfGround(const PointCloud& cloud,
+                                     const std::vector<std::uint8_t>& candidates,
+                                     const SmrfOptions& o) {
+  detail::SmrfRaster raster(o, cloud.crs.horizontalToMetre(), cloud.crs.verticalToMetre());
+  LISAR_CHECK(candidates.size() == cloud.size());
+  std::vector<std::uint8_t> ground(cloud.size(), 0);
+  raster.addMinimum(cloud, candidates);
+  if (raster.empty()) return ground;
+  raster.build();
+  raster.classify(cloud, candidates, ground);
   for (int pass = 0; pass < o.meanPasses; ++pass) {
-    // Refinement (a lisar extension, not in Pingel et al.): the minimum surface sits about
-    // 1.5 sigma below rough ground (lawns), so its upper tail fails the threshold; the mean of
-    // the accepted ground points per cell is an unbiased surface to classify against again.
-    std::vector<double> sum(cells, 0.0);
-    std::vector<std::uint32_t> count(cells, 0);
-    for (std::size_t i = 0; i < n; ++i)
-      if (ground[i]) {
-        const std::size_t c = cellOf(i);
-        sum[c] += (cloud.z[i] - minZ) * v2m;
-        ++count[c];
-      }
-    std::vector<float> mean(cells, NAN);
-    for (std::size_t c = 0; c < cells; ++c)
-      if (count[c]) mean[c] = float(sum[c] / count[c]);
-    if (!grid::inpaint(mean, cols, rows)) break;
-    classify(mean);
+    raster.beginMean();
+    raster.addMean(cloud, ground);
+    if (!raster.endMean()) break;
+    raster.classify(cloud, candidates, ground);
   }
   return ground;
 }

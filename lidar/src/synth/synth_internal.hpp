@@ -227,22 +227,4 @@ bool castRay(const SceneData& scene, const std::array<double, 3>& o, const std::
 
 void buildBins(SceneData& scene);
 
-// Streaming LAS 1.4 point-format-6 writer (atomic: temporary file renamed by finish()). Chunks
-// must carry every standard attribute and int32 extra dimensions laid out as `extraLayout`.
-class LasStream {
- public:
-  LasStream(const std::filesystem::path& path, const Crs& crs, const std::array<double, 3>& offset,
-            const std::array<double, 3>& scale, const std::vector<ExtraDimension>& extraLayout);
-  ~LasStream();
-  LasStream(const LasStream&) = delete;
-  LasStream& operator=(const LasStream&) = delete;
-  void append(const PointCloud& chunk);
-  void finish();
-  std::uint64_t pointCount() const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
-
 }  // namespace lisar::synth

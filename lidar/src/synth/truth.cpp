@@ -8,6 +8,7 @@
 
 #include "lisar/core/atomic_file.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/lidar/io.hpp"
 #include "lisar/mesh/ply_io.hpp"
 #include "synth_internal.hpp"
 
@@ -311,9 +312,19 @@ SynthScanStats writeCity(const SyntheticCity& city, const std::filesystem::path&
   writePly(truth / "scene.ply", city.mesh());
   // The cloud streams to the file chunk by chunk (bounded memory); offset = the origin, so
   // the integers are small and the same scene at another origin quantises identically.
-  synth::LasStream las(dir / "cloud.las", city.crs(), {s.options.originE, s.options.originN, 0.0},
-                       {0.001, 0.001, 0.001},
-                       {{"region_id", "true region id (regions.csv)", 6, {}, std::nullopt}});
+  // The creation date is fixed (the scan's date: GPS time 3e8 s is 2019-07-09), so the same
+  // options give the same bytes.
+  PointCloud layout;
+  layout.crs = city.crs();
+  layout.extra.push_back({"region_id", "true region id (regions.csv)", 6, {}, std::nullopt});
+  LasWriteOptions lo;
+  lo.offset = std::array<double, 3>{s.options.originE, s.options.originN, 0.0};
+  lo.systemId = "SIMULATION";
+  lo.generatingSoftware = "lisar synth";
+  lo.creationYear = 2019;
+  lo.creationDay = 190;
+  lo.adjustedGpsTime = true;
+  LasStreamWriter las(dir / "cloud.las", layout, lo);
   const SynthScanStats stats =
       scanCity(city, [&las](const PointCloud& chunk) { las.append(chunk); });
   las.finish();

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "lisar/core/raster.hpp"
+#include "lisar/lidar/io.hpp"
 #include "lisar/lidar/point_cloud.hpp"
 
 namespace lisar {
@@ -36,12 +37,21 @@ struct DtmStats {
   std::size_t cellsWithGround = 0;
   std::size_t cellsFilled = 0;  // by the TIN
   std::size_t cellsNodata = 0;
+  std::string verticalUnits;  // the cloud's z unit ("metre", "foot", ...)
 };
 
 // Ground = `isGround` when given (one per point), else classification == 2. Throws
 // lisar::Error ("dtm: ...") when there is no ground point or the raster would be too large.
 RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
                  const std::vector<std::uint8_t>* isGround = nullptr, DtmStats* stats = nullptr);
+
+// Streaming: the same raster as buildDtm(readPointCloud(path), options) with ground = class 2,
+// from a LAS file read in chunks of `chunkPoints` (memory: the raster and one chunk). One pass
+// when the header's bounds give the grid of the points' true bounds (lisar's files always),
+// a second pass otherwise.
+RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& options,
+                        const ReadOptions& read = {}, DtmStats* stats = nullptr,
+                        std::size_t chunkPoints = std::size_t(1) << 20);
 
 // Fills nodata cells inside the convex hull of the data cells by linear interpolation in the
 // Delaunay triangulation of the data cells that border nodata cells (or the raster edge);

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "lisar/lidar/io.hpp"
 #include "lisar/lidar/point_cloud.hpp"
 
 namespace lisar {
@@ -58,6 +59,9 @@ struct SmrfOptions {
   // Square windows (van Herk / Gil-Werman, O(1) per cell and radius) instead of octagons: faster
   // for large windows, but more Type I on the synthetic city (7.5% against 5.7% at 30 m).
   bool squareWindows = false;
+  // Threads for the raster rows and point blocks (0: all cores). The result does not depend on
+  // it (every cell and point is computed the same way).
+  int threads = 0;
 };
 
 // PCL progressive morphological filter parameters (PCL's names; lengths in metres).
@@ -127,5 +131,23 @@ struct GroundErrors {
 GroundErrors compareGround(const std::vector<std::uint8_t>& reference,
                            const std::vector<std::uint8_t>& predicted,
                            const std::vector<std::uint8_t>& considered = {});
+
+// Streaming ground classification of the LAS file `in` into the LAS 1.4 file `out` (every
+// point, input order, classes per the rule at the top; the input's scale and offset), read in
+// chunks of `chunkPoints`: the same classes as classifyGround + applyGroundClasses on the
+// whole cloud, for auto, class and smrf (pmf needs the whole cloud: a lisar::Error). Passes
+// over the file: 2 (the minimum surface and the class counts; classify and write), plus one
+// per SMRF mean pass. Memory: the rasters and about two chunks. With `compare`, the errors
+// against the input's own class 2 are returned too.
+struct GroundFileResult {
+  GroundMethod methodUsed = GroundMethod::Smrf;
+  std::size_t points = 0, candidates = 0, groundCount = 0;
+  GroundErrors comparison;  // filled when compare is set
+};
+GroundFileResult classifyGroundLasFile(const std::filesystem::path& in,
+                                       const std::filesystem::path& out,
+                                       const GroundOptions& options, const ReadOptions& read = {},
+                                       bool compare = false,
+                                       std::size_t chunkPoints = std::size_t(1) << 20);
 
 }  // namespace lisar

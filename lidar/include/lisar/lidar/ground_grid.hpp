@@ -8,8 +8,16 @@ namespace lisar::grid {
 // One step of a growing structuring element: step k (1-based) is a 3x3 cross for odd k and a
 // 3x3 square for even k, so r steps make an octagon of radius r (within 6% of a disk). Cells
 // outside the grid are ignored (not padded). NaN cells must not be present.
-void erodeStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k);
-void dilateStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k);
+// `threads` (0: all cores) split the rows; the result does not depend on it.
+void erodeStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k,
+               int threads = 1);
+void dilateStep(const std::vector<float>& in, std::vector<float>& out, int cols, int rows, int k,
+                int threads = 1);
+
+// Dilation by the whole octagon of `radius` cells: exactly what dilateStep k = 1..radius gives,
+// computed faster (see grid.cpp).
+void dilateOctagon(const std::vector<float>& in, std::vector<float>& out, int cols, int rows,
+                   int radius, int threads = 1);
 
 // Erosion / dilation with a (2 radius + 1)-cell SQUARE, separable, by the van Herk / Gil-Werman
 // algorithm: about 3 comparisons per cell and pass whatever the radius (the octagon steps above

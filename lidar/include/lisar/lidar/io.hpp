@@ -23,6 +23,7 @@
 #include <array>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 
 #include "lisar/lidar/point_cloud.hpp"
@@ -36,6 +37,10 @@ struct ReadOptions {
 
 // Reads any supported format (by content, falling back on the extension).
 PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& options = {});
+
+// Whether readPointCloud would read `path` as (uncompressed) LAS, by the same content test.
+// False for a missing file (readPointCloud then says what is wrong).
+bool isLasFile(const std::filesystem::path& path);
 
 // LAS header summary without reading the points (for `info`).
 struct LasHeaderInfo {
@@ -69,6 +74,10 @@ struct LasWriteOptions {
   double scale[3] = {0.001, 0.001, 0.001};
   std::optional<std::array<double, 3>> offset;  // default: the minimum, rounded
   std::string generatingSoftware = "lisar";
+  std::string systemId = "lisar";
+  // Creation date in the header; 0: today (UTC). A fixed date makes the bytes reproducible.
+  std::uint16_t creationDay = 0, creationYear = 0;
+  bool adjustedGpsTime = false;  // global encoding bit 0 (GPS time is adjusted standard time)
 };
 
 // Writes LAS 1.4 (point format 6 or 7, OGC WKT CRS VLR, extra-bytes VLR for cloud.extra),
@@ -78,6 +87,31 @@ struct LasWriteOptions {
 // PF 0-5, classification > 31 in PF 0-5, ...), non-positive or non-finite scale.
 void writeLas(const std::filesystem::path& path, const PointCloud& cloud,
               const LasWriteOptions& options = {});
+
+// Streaming LAS writer: the header layout comes from `layout` (its crs, the names, types and
+// noData of its extra dimensions, and RGB presence for the default point format 7; its point
+// values are ignored); points are appended chunk by chunk (each chunk with the same extra
+// dimensions in the same order; missing standard attributes are written as 0, returns as 1/1),
+// and finish() writes the counts and bounds into the header and renames the temporary file
+// onto `path`. Memory stays bounded by one chunk. Without finish() (an exception) nothing is
+// left under `path`. Offset: options.offset, else the floor of the first chunk's minimum (later
+// points must fit int32 at the scale around it, else a lisar::Error naming the point index).
+// The same validation and error messages as writeLas (which is this writer on one chunk).
+class LasStreamWriter {
+ public:
+  LasStreamWriter(const std::filesystem::path& path, const PointCloud& layout,
+                  const LasWriteOptions& options = {});
+  ~LasStreamWriter();
+  LasStreamWriter(const LasStreamWriter&) = delete;
+  LasStreamWriter& operator=(const LasStreamWriter&) = delete;
+  void append(const PointCloud& chunk);
+  void finish();
+  std::uint64_t pointCount() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 // Writes by extension: .las (LAS 1.4), .pcd / .ply (through PCL; x y z + intensity/class).
 void writePointCloud(const std::filesystem::path& path, const PointCloud& cloud);

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "lisar/core/raster.hpp"
+#include "lisar/lidar/io.hpp"
 #include "lisar/lidar/point_cloud.hpp"
 
 namespace lisar {
@@ -19,6 +20,8 @@ struct NormalizeOptions {
   // Also replace z by the height above ground (in native z units, so the file stays coherent).
   // LAS has no nodata for z, so points without a ground height are then REMOVED (and counted).
   bool replaceZ = false;
+  // Threads over point blocks (0: all cores); the result does not depend on it.
+  int threads = 0;
 };
 
 struct NormalizeResult {
@@ -30,6 +33,20 @@ struct NormalizeResult {
 // Adds (or overwrites) the float32 extra dimension "HeightAboveGround" (metres, noData -9999).
 NormalizeResult normalizeHeights(PointCloud& cloud, const RasterF& dtm,
                                  const NormalizeOptions& options = {});
+
+// Streaming: reads the LAS file `in` in chunks of `chunkPoints`, normalizes each and appends
+// it to the LAS 1.4 file `out` (scale and offset of the input, so coordinates are kept
+// exactly). Memory: the DTM and about two chunks, whatever the file's size. The points, their
+// order and HeightAboveGround are the same as normalizeHeights on the whole cloud.
+NormalizeResult normalizeLasFile(const std::filesystem::path& in, const RasterF& dtm,
+                                 const std::filesystem::path& out,
+                                 const NormalizeOptions& options = {},
+                                 const ReadOptions& read = {},
+                                 std::size_t chunkPoints = std::size_t(1) << 20);
+
+// Writer options that keep a LAS file's scale and offset (positive scales only; else the
+// defaults), so a file rewritten chunk by chunk keeps every coordinate exactly.
+LasWriteOptions sameQuantisation(const LasHeaderInfo& header);
 
 // The DTM height at (x, y) per the rule above; nullopt where there is none.
 std::optional<double> groundHeightAt(const RasterF& dtm, double x, double y);
