@@ -50,14 +50,21 @@ lisar::tools::Action setup(CLI::App& sub) {
   sub.add_option("--detrend-tile", o->estimate.detrendTileM,
                  "Fit a plane per tile of this size (m) instead of one per region (0: per region)")
       ->capture_default_str();
+  sub.add_option("--max-planes", o->estimate.maxPlanes,
+                 "Trend per region: a plane, or an envelope of up to this many planes (pitched "
+                 "roofs) when it wins by BIC; 1: always one plane")
+      ->check(CLI::Range(1, 4))
+      ->capture_default_str();
   sub.add_option("--clip", o->estimate.clipSigmas,
                  "Drop plane residuals beyond this many robust sigmas (0: keep all)")
       ->capture_default_str();
   sub.add_option("--canopy-cell", o->estimate.canopyCellM,
-                 "Cell (m) of the canopy surface used for sigma_h in vegetated regions")
+                 "Cell (m) of the canopy surface used for sigma_h in vegetated regions (0: about "
+                 "5 first returns a cell)")
       ->capture_default_str();
   sub.add_option("--canopy-min-height", o->estimate.canopyMinHeightM,
-                 "First returns below this height (m) are not canopy (hits through gaps)")
+                 "Canopy cells lower than this (m) beside canopy are left out (pulses through a "
+                 "crown's edge); amid low cells they are gaps")
       ->capture_default_str();
   sub.add_option("--cell", o->estimate.rasterCellM,
                  "Raster cell (m) for polygon and class regions")
@@ -68,7 +75,7 @@ lisar::tools::Action setup(CLI::App& sub) {
                  "Multi-return share from which a region counts as vegetated")
       ->capture_default_str();
   sub.add_option("--canopy-percentile", o->estimate.canopyPercentile,
-                 "Percentile of first-return heights taken as canopy height")
+                 "Percentile of the canopy-surface cells taken as canopy height")
       ->capture_default_str();
   sub.add_option("--id-field", o->idField, "Polygon attribute used as the region id");
   sub.add_option("--layer", o->layer, "Layer of the polygon file (default: the first)");

@@ -3,6 +3,7 @@
 #include <ogr_spatialref.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <numeric>
@@ -57,12 +58,15 @@ void validate(const EstimateOptions& o) {
                        " must be in [0, 100]"));
   if (!(o.detrendTileM >= 0 && std::isfinite(o.detrendTileM)))
     throw Error(concat(kStage, ": --detrend-tile ", o.detrendTileM, " must be >= 0"));
+  if (o.maxPlanes < 1 || o.maxPlanes > 4)
+    throw Error(concat(kStage, ": --max-planes ", o.maxPlanes, " must be 1..4"));
   if (!(o.clipSigmas >= 0 && std::isfinite(o.clipSigmas)))
     throw Error(concat(kStage, ": --clip ", o.clipSigmas, " must be >= 0"));
   if (!(o.canopyMinHeightM >= 0 && std::isfinite(o.canopyMinHeightM)))
     throw Error(concat(kStage, ": --canopy-min-height ", o.canopyMinHeightM, " must be >= 0"));
-  if (!(o.canopyCellM > 0 && std::isfinite(o.canopyCellM)))
-    throw Error(concat(kStage, ": --canopy-cell ", o.canopyCellM, " must be > 0"));
+  if (!(o.canopyCellM >= 0 && std::isfinite(o.canopyCellM)))
+    throw Error(concat(kStage, ": --canopy-cell ", o.canopyCellM,
+                       " must be >= 0 (0: about 5 first returns a cell)"));
   if (!(o.rasterCellM > 0 && std::isfinite(o.rasterCellM)))
     throw Error(concat(kStage, ": --cell ", o.rasterCellM, " must be a positive size in metres"));
   if (o.regions.kind == RegionKind::Grid && !(o.regions.gridSizeM > 0))
@@ -214,6 +218,122 @@ std::vector<float> firstMinusLast(const PointCloud& cloud, const std::vector<flo
   return diff;
 }
 
+// The canopy surface of a vegetated region: the highest first return per cell. A cell whose top
+// is lower than canopyMinHeightM next to a canopy cell is left out (the pulses went through the
+// edge of a porous crown); low cells amid low cells are gaps and count (the surface there is
+// the ground). The cell is canopyCellM, or with 0
+// the size that holds about 5 first returns at the region's density (the density from the
+// number of occupied 1 m cells; 0.7 m at 10 pulses/m^2): fewer returns per cell leave the top
+// of a porous crown undersampled, more blur the crown's shape. sigma is the standard deviation
+// of the cell heights about their mean (the heights are above the ground already: no plane),
+// less the variogram's nugget -- the cell-to-cell noise of the top-return depth, 2 g(1) - g(2)
+// with g(k) the semivariance at a lag of k cells along the axes -- in quadrature. The canopy
+// height is the canopyPercentile-th percentile of the cell heights. Variance and nugget are
+// averaged over four grids shifted by half a cell.
+struct CanopySurface {
+  double sigma = kNaN, sigmaRaw = kNaN, robustSigma = kNaN, height = kNaN;
+  std::size_t cells = 0;
+};
+CanopySurface canopySurface(const std::vector<double>& fx, const std::vector<double>& fy,
+                            const std::vector<double>& firstH, const EstimateOptions& options,
+                            std::vector<std::pair<std::uint64_t, std::size_t>>& keyed) {
+  CanopySurface out;
+  auto cellKey = [&](std::size_t k, double inv) {
+    const auto cx = std::int64_t(std::floor((fx[k] - fx[0]) * inv)) + (1 << 20);
+    const auto cy = std::int64_t(std::floor((fy[k] - fy[0]) * inv)) + (1 << 20);
+    return std::uint64_t(cx) << 32 | std::uint64_t(cy);
+  };
+  double cell = options.canopyCellM;
+  if (!(cell > 0)) {
+    keyed.clear();
+    for (std::size_t k = 0; k < firstH.size(); ++k) keyed.emplace_back(cellKey(k, 1.0), k);
+    std::sort(keyed.begin(), keyed.end());
+    std::size_t occupied = 0;
+    for (std::size_t a = 0; a < keyed.size(); ++a)
+      occupied += a == 0 || keyed[a].first != keyed[a - 1].first;
+    const double density = double(firstH.size()) / double(std::max<std::size_t>(occupied, 1));
+    cell = std::clamp(std::sqrt(5.0 / density), 0.25, 5.0);
+  }
+  // The statistics of the cell heights depend on where the cell boundaries fall (crowns are a
+  // few cells wide): averaged over four grids shifted by half a cell.
+  const double inv = 1.0 / cell;
+  std::vector<std::uint64_t> keys;
+  std::vector<double> top;
+  double sumVariance = 0, sumNoise = 0;
+  for (int shift = 0; shift < 4; ++shift) {
+    const double sx = 0.5 * (shift & 1), sy = 0.5 * (shift >> 1);
+    keyed.clear();
+    for (std::size_t k = 0; k < firstH.size(); ++k) {
+      const auto cx = std::int64_t(std::floor((fx[k] - fx[0]) * inv + sx)) + (1 << 20);
+      const auto cy = std::int64_t(std::floor((fy[k] - fy[0]) * inv + sy)) + (1 << 20);
+      keyed.emplace_back(std::uint64_t(cx) << 32 | std::uint64_t(cy), k);
+    }
+    std::sort(keyed.begin(), keyed.end());
+    keys.clear(), top.clear();
+    for (std::size_t a = 0; a < keyed.size();) {
+      std::size_t next = a;
+      double best = -INFINITY;
+      for (; next < keyed.size() && keyed[next].first == keyed[a].first; ++next)
+        best = std::max(best, firstH[keyed[next].second]);
+      keys.push_back(keyed[a].first), top.push_back(best);
+      a = next;
+    }
+    // A cell whose highest first return is below canopyMinHeightM beside a canopy cell: pulses
+    // that went through the edge of a porous crown (left out); one amid low cells: a gap in
+    // the canopy, part of its surface.
+    {
+      std::size_t keep = 0;
+      std::vector<char> canopyCell(top.size());
+      for (std::size_t a = 0; a < top.size(); ++a) canopyCell[a] = top[a] >= options.canopyMinHeightM;
+      for (std::size_t a = 0; a < top.size(); ++a) {
+        bool drop = false;
+        for (int dx = -1; dx <= 1 && !canopyCell[a] && !drop; ++dx)
+          for (int dy = -1; dy <= 1 && !drop; ++dy) {
+            const std::uint64_t key = keys[a] + (std::uint64_t(std::int64_t(dx)) << 32) +
+                                      std::uint64_t(std::int64_t(dy));
+            const auto it = std::lower_bound(keys.begin(), keys.end(), key);
+            drop = it != keys.end() && *it == key && canopyCell[std::size_t(it - keys.begin())];
+          }
+        if (!drop) keys[keep] = keys[a], top[keep++] = top[a];
+      }
+      keys.resize(keep), top.resize(keep);
+    }
+    if (top.empty()) return out;
+    double mean = 0, ss = 0;
+    for (double v : top) mean += v;
+    mean /= double(top.size());
+    for (double v : top) ss += (v - mean) * (v - mean);
+    const double variance = ss / double(top.size());
+    auto semivariance = [&](std::uint64_t lag) {
+      double sum = 0, count = 0;
+      for (std::size_t a = 0; a < keys.size(); ++a)
+        for (const std::uint64_t step : {lag, lag << 32}) {
+          const auto it =
+              std::lower_bound(keys.begin() + std::ptrdiff_t(a), keys.end(), keys[a] + step);
+          if (it == keys.end() || *it != keys[a] + step) continue;
+          const double d = top[a] - top[std::size_t(it - keys.begin())];
+          sum += 0.5 * d * d, count += 1;
+        }
+      return count > 0 ? sum / count : kNaN;
+    };
+    const double g1 = semivariance(1), g2 = semivariance(2);
+    const double nugget =
+        std::isfinite(g1) && std::isfinite(g2) ? std::max(0.0, 2 * g1 - g2) : 0.0;
+    sumVariance += variance, sumNoise += std::min(nugget, variance);
+    if (shift == 0) {
+      out.cells = top.size();
+      std::vector<double> work = top;
+      const double median = medianInPlace(work);
+      for (double& v : work) v = std::abs(v - median);
+      out.robustSigma = 1.4826 * medianInPlace(work);
+      out.height = percentileInPlace(top, options.canopyPercentile);
+    }
+  }
+  out.sigmaRaw = std::sqrt(sumVariance / 4);
+  out.sigma = std::sqrt(std::max(0.0, (sumVariance - sumNoise) / 4));
+  return out;
+}
+
 }  // namespace
 
 SurfacePoints parseSurfacePoints(const std::string& text) {
@@ -283,60 +403,232 @@ PlaneFit fitPlaneResiduals(const std::vector<double>& x, const std::vector<doubl
   return fit;
 }
 
-SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<double>& y,
-                            const std::vector<double>& h, double tileM, double clipSigmas) {
-  SurfaceFit out;
-  const std::size_t n = h.size();
-  if (n == 0) return out;
-  if (tileM > 0) {
-    const PlaneFit whole = fitPlaneResiduals(x, y, h);
-    out.mean = whole.mean;
-    out.slopeDeg = whole.slopeDeg;
+namespace {
+
+// Normal-equation sums of a least-squares plane h = c0 + c1 x + c2 y.
+struct PlaneSums {
+  double n = 0, x = 0, y = 0, h = 0, xx = 0, xy = 0, yy = 0, xh = 0, yh = 0, hh = 0;
+  void add(double px, double py, double ph) {
+    n += 1, x += px, y += py, h += ph;
+    xx += px * px, xy += px * py, yy += py * py, xh += px * ph, yh += py * ph, hh += ph * ph;
   }
-  std::vector<std::uint32_t> active(n);
+  void merge(const PlaneSums& o) {
+    n += o.n, x += o.x, y += o.y, h += o.h, xx += o.xx, xy += o.xy, yy += o.yy, xh += o.xh,
+        yh += o.yh, hh += o.hh;
+  }
+};
+using Plane3 = std::array<double, 3>;  // c0 + c1 x + c2 y
+
+// The plane of the sums; false when it is not determined (fewer than 3 non-collinear points).
+bool solvePlane(const PlaneSums& s, Plane3& c, double* ssr = nullptr) {
+  if (s.n < 3) return false;
+  const double mx = s.x / s.n, my = s.y / s.n, mh = s.h / s.n;
+  const double sxx = s.xx - s.n * mx * mx, syy = s.yy - s.n * my * my, sxy = s.xy - s.n * mx * my;
+  const double sxh = s.xh - s.n * mx * mh, syh = s.yh - s.n * my * mh;
+  const double spread = sxx + syy, det = sxx * syy - sxy * sxy;
+  if (!(spread > 0) || det <= 1e-9 * spread * spread) return false;
+  c[1] = (syy * sxh - sxy * syh) / det;
+  c[2] = (sxx * syh - sxy * sxh) / det;
+  c[0] = mh - c[1] * mx - c[2] * my;
+  if (ssr) *ssr = std::max(0.0, (s.hh - s.n * mh * mh) - c[1] * sxh - c[2] * syh);
+  return true;
+}
+
+// A piecewise-planar envelope: sign +1 the lower envelope min_k plane_k (ridges: a gable or hip
+// roof is the minimum of its planes), sign -1 the upper one max_k plane_k (valleys).
+inline double envelopeAt(const std::vector<Plane3>& planes, int sign, double x, double y,
+                         std::size_t* which) {
+  double best = INFINITY;
+  std::size_t arg = 0;
+  for (std::size_t k = 0; k < planes.size(); ++k) {
+    const double v = sign * (planes[k][0] + planes[k][1] * x + planes[k][2] * y);
+    if (v < best) best = v, arg = k;
+  }
+  if (which) *which = arg;
+  return sign * best;
+}
+
+// Refines the planes of an envelope on the points `active` (coordinates relative to the region):
+// each point belongs to the plane that forms the envelope at its (x, y), each plane is refitted
+// to its points (Magnani & Boyd's convex piecewise-linear fitting); planes left without points
+// are dropped. Writes the residuals h - envelope aligned with `active`.
+void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
+                    const std::vector<double>& h, const std::vector<std::uint32_t>& active,
+                    int sign, int iterations, std::vector<Plane3>& planes,
+                    std::vector<double>& residuals) {
+  std::vector<PlaneSums> sums;
+  std::vector<std::uint8_t> owner(active.size(), 255);
+  for (int it = 0; it < iterations && !planes.empty(); ++it) {
+    sums.assign(planes.size(), PlaneSums{});
+    bool changed = false;
+    for (std::size_t k = 0; k < active.size(); ++k) {
+      const std::uint32_t i = active[k];
+      std::size_t w = 0;
+      envelopeAt(planes, sign, x[i], y[i], &w);
+      if (owner[k] != w) changed = true, owner[k] = std::uint8_t(w);
+      sums[w].add(x[i], y[i], h[i]);
+    }
+    if (!changed) break;
+    std::vector<Plane3> next;
+    for (std::size_t k = 0; k < planes.size(); ++k) {
+      Plane3 c = planes[k];
+      if (sums[k].n == 0) continue;  // no point where this plane is the envelope: dropped
+      solvePlane(sums[k], c);        // undetermined (< 3 points): kept as it was
+      next.push_back(c);
+    }
+    if (next.size() != planes.size()) std::fill(owner.begin(), owner.end(), 255);
+    planes.swap(next);
+  }
+  residuals.resize(active.size());
+  for (std::size_t k = 0; k < active.size(); ++k) {
+    const std::uint32_t i = active[k];
+    residuals[k] = h[i] - envelopeAt(planes, sign, x[i], y[i], nullptr);
+  }
+}
+
+// Planes of the facets of a region's surface, for the envelope's start: a plane per cell of
+// about 2 m, the cells' gradients clustered into k groups (weighted k-means, farthest-point
+// start: deterministic), one plane per group fitted to its cells' points.
+struct FacetCells {
+  std::vector<PlaneSums> cells;  // valid cells only
+  std::vector<std::array<double, 2>> gradient;
+  double cellVariance = kNaN;  // median residual variance of the cell planes
+  std::size_t occupied = 0;     // cells with points: about the independent samples of the surface
+};
+FacetCells facetCells(const std::vector<double>& x, const std::vector<double>& y,
+                      const std::vector<double>& h) {
+  FacetCells out;
+  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    minX = std::min(minX, x[i]), maxX = std::max(maxX, x[i]);
+    minY = std::min(minY, y[i]), maxY = std::max(maxY, y[i]);
+  }
+  const double area = (maxX - minX) * (maxY - minY);
+  const double cell = std::max(2.0, std::sqrt(area / 4096.0));
+  const int cols = std::max(1, int((maxX - minX) / cell) + 1);
+  const int rows = std::max(1, int((maxY - minY) / cell) + 1);
+  std::vector<PlaneSums> grid(std::size_t(cols) * rows);
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    const int c = std::min(cols - 1, int((x[i] - minX) / cell));
+    const int r = std::min(rows - 1, int((y[i] - minY) / cell));
+    grid[std::size_t(r) * cols + c].add(x[i], y[i], h[i]);
+  }
+  std::vector<double> variance;
+  for (const PlaneSums& s : grid) {
+    out.occupied += s.n > 0;
+    Plane3 c;
+    double ssr = 0;
+    if (s.n < 6 || !solvePlane(s, c, &ssr)) continue;
+    out.cells.push_back(s);
+    out.gradient.push_back({c[1], c[2]});
+    variance.push_back(ssr / (s.n - 3));
+  }
+  // Cells across a wall, a ridge or an edge (much rougher than the typical cell) give no facet.
+  if (!variance.empty()) {
+    std::vector<double> v = variance;
+    out.cellVariance = medianInPlace(v);
+    const double limit = 4.0 * out.cellVariance;
+    std::size_t keep = 0;
+    for (std::size_t k = 0; k < variance.size(); ++k)
+      if (variance[k] <= limit) out.cells[keep] = out.cells[k], out.gradient[keep++] = out.gradient[k];
+    out.cells.resize(keep), out.gradient.resize(keep);
+  }
+  return out;
+}
+
+std::vector<Plane3> facetPlanes(const FacetCells& f, int k) {
+  const std::size_t m = f.cells.size();
+  std::vector<Plane3> planes;
+  if (m < std::size_t(k)) return planes;
+  auto dist2 = [](const std::array<double, 2>& a, const std::array<double, 2>& b) {
+    return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]);
+  };
+  std::array<double, 2> mean{0, 0};
+  double weight = 0;
+  for (std::size_t c = 0; c < m; ++c)
+    mean[0] += f.cells[c].n * f.gradient[c][0], mean[1] += f.cells[c].n * f.gradient[c][1],
+        weight += f.cells[c].n;
+  mean[0] /= weight, mean[1] /= weight;
+  // Farthest-point starts (deterministic): the first centre is the gradient farthest from the
+  // mean, or that of one of a few evenly spaced cells; each next one the gradient farthest from
+  // the centres so far. The clustering with the smallest within-group spread wins.
+  std::vector<int> bestGroup;
+  double bestSpread = INFINITY;
+  for (int startIndex = 0; startIndex < 4; ++startIndex) {
+  std::vector<std::array<double, 2>> centres;
+  std::vector<double> nearest(m, INFINITY);
+  for (int j = 0; j < k; ++j) {
+    std::size_t far = 0;
+    double farD = -1;
+    if (j == 0 && startIndex > 0) {
+      far = std::size_t(startIndex - 1) * m / 3;
+    } else {
+      for (std::size_t c = 0; c < m; ++c) {
+        const double d = j == 0 ? dist2(f.gradient[c], mean) : nearest[c];
+        if (d > farD) farD = d, far = c;
+      }
+    }
+    centres.push_back(f.gradient[far]);
+    for (std::size_t c = 0; c < m; ++c)
+      nearest[c] = std::min(nearest[c], dist2(f.gradient[c], centres.back()));
+  }
+  std::vector<int> group(m, -1);
+  for (int it = 0; it < 20; ++it) {
+    bool changed = false;
+    for (std::size_t c = 0; c < m; ++c) {
+      int best = 0;
+      for (int j = 1; j < k; ++j)
+        if (dist2(f.gradient[c], centres[j]) < dist2(f.gradient[c], centres[best])) best = j;
+      if (group[c] != best) changed = true, group[c] = best;
+    }
+    if (!changed) break;
+    std::vector<std::array<double, 3>> acc(k, {0, 0, 0});
+    for (std::size_t c = 0; c < m; ++c) {
+      auto& a = acc[group[c]];
+      a[0] += f.cells[c].n * f.gradient[c][0], a[1] += f.cells[c].n * f.gradient[c][1];
+      a[2] += f.cells[c].n;
+    }
+    for (int j = 0; j < k; ++j)
+      if (acc[j][2] > 0) centres[j] = {acc[j][0] / acc[j][2], acc[j][1] / acc[j][2]};
+  }
+  double spread = 0;
+  for (std::size_t c = 0; c < m; ++c) spread += f.cells[c].n * dist2(f.gradient[c], centres[group[c]]);
+  if (spread < bestSpread) bestSpread = spread, bestGroup = group;
+  }
+  std::vector<PlaneSums> sums(k);
+  for (std::size_t c = 0; c < m; ++c) sums[bestGroup[c]].merge(f.cells[c]);
+  for (int j = 0; j < k; ++j) {
+    Plane3 c;
+    if (solvePlane(sums[j], c)) planes.push_back(c);
+  }
+  return planes;
+}
+
+// One detrending model run with outlier clipping: fit on the active points, drop residuals
+// beyond clipSigmas x the robust sigma from the median, refit (up to 5 rounds). fit(active,
+// used, residuals) fills the points it used and their residuals and returns the parameters.
+struct ClippedFit {
+  double ssr = 0, dof = 0, robustSigma = kNaN;
+  double limit = INFINITY;  // the last clipping limit (distance from the median residual)
+  std::uint64_t used = 0;
+  int parameters = 0;
+  bool any = false;
+};
+template <class Fit>
+ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit) {
+  ClippedFit out;
+  std::vector<std::uint32_t> active(n), used, keep;
   std::iota(active.begin(), active.end(), 0u);
-  std::vector<double> gx, gy, gh, gr, residuals, work;
-  std::vector<std::uint32_t> used;
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
-  double ssr = 0, dof = 0;
+  std::vector<double> residuals, work;
   for (int round = 0; round < 6; ++round) {
-    // Groups of points sharing one plane: the whole region, or its tiles.
-    keyed.clear();
-    for (std::uint32_t i : active) {
-      std::uint64_t key = 0;
-      if (tileM > 0) {
-        // Tiles at multiples of the tile size (coordinates in metres), so that they line up.
-        const auto tx = std::uint32_t(std::int64_t(std::floor(x[i] / tileM)));
-        const auto ty = std::uint32_t(std::int64_t(std::floor(y[i] / tileM)));
-        key = std::uint64_t(tx) << 32 | std::uint64_t(ty);
-      }
-      keyed.emplace_back(key, i);
-    }
-    if (tileM > 0) std::sort(keyed.begin(), keyed.end());
-    residuals.clear();
     used.clear();
-    ssr = 0, dof = 0;
-    for (std::size_t a = 0; a < keyed.size();) {
-      std::size_t b = a;
-      while (b < keyed.size() && keyed[b].first == keyed[a].first) ++b;
-      if (b - a >= 4 || tileM <= 0) {
-        gx.clear(), gy.clear(), gh.clear();
-        const bool copy = !(tileM <= 0 && round == 0);
-        for (std::size_t k = a; k < b; ++k) {
-          const std::uint32_t i = keyed[k].second;
-          if (copy) gx.push_back(x[i]), gy.push_back(y[i]), gh.push_back(h[i]);
-          used.push_back(i);
-        }
-        // One plane per region, first round: fit the input directly (no copy).
-        const bool direct = tileM <= 0 && round == 0;
-        const PlaneFit fit = direct ? fitPlaneResiduals(x, y, h, &gr)
-                                    : fitPlaneResiduals(gx, gy, gh, &gr);
-        if (direct) out.mean = fit.mean, out.slopeDeg = fit.slopeDeg;
-        for (double r : gr) residuals.push_back(r), ssr += r * r;
-        dof += double(gr.size()) - std::min<double>(double(gr.size()), fit.parameters);
-      }
-      a = b;
-    }
+    residuals.clear();
+    out.parameters = fit(round, active, used, residuals);
+    out.ssr = 0;
+    for (double r : residuals) out.ssr += r * r;
+    out.dof = double(residuals.size()) - std::min<double>(double(residuals.size()), out.parameters);
+    out.used = used.size();
+    out.any = !residuals.empty();
     if (residuals.empty()) break;
     work = residuals;
     const double med = medianInPlace(work);
@@ -344,18 +636,133 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
     const double robust = 1.4826 * medianInPlace(work);
     if (round == 0) out.robustSigma = robust;
     if (clipSigmas <= 0 || !(robust > 0) || round == 5) break;
-    // Drop the outliers and fit again.
     const double limit = clipSigmas * robust;
-    std::vector<std::uint32_t> keep;
-    keep.reserve(used.size());
+    out.limit = limit;
+    keep.clear();
     for (std::size_t k = 0; k < used.size(); ++k)
       if (std::abs(residuals[k] - med) <= limit) keep.push_back(used[k]);
     if (keep.size() == used.size()) break;
     active.swap(keep);
   }
-  out.used = used.size();
-  out.clipped = n - used.size();
-  out.sigma = dof > 0 ? std::sqrt(ssr / dof) : (residuals.empty() ? kNaN : 0.0);
+  return out;
+}
+
+}  // namespace
+
+SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<double>& y,
+                            const std::vector<double>& h, double tileM, double clipSigmas,
+                            int maxPlanes) {
+  SurfaceFit out;
+  const std::size_t n = h.size();
+  if (n == 0) return out;
+  std::vector<double> gx, gy, gh, gr;
+  // The whole region's plane: mean height and slope (its residuals are the plane's first round).
+  const PlaneFit whole = fitPlaneResiduals(x, y, h, tileM > 0 ? nullptr : &gr);
+  out.mean = whole.mean;
+  out.slopeDeg = whole.slopeDeg;
+  auto finish = [&](const ClippedFit& f, int planes, int envelope) {
+    out.used = f.used;
+    out.clipped = n - f.used;
+    out.robustSigma = f.robustSigma;
+    out.planes = planes;
+    out.envelope = envelope;
+    out.sigma = f.dof > 0 ? std::sqrt(f.ssr / f.dof) : (f.any ? 0.0 : kNaN);
+  };
+  if (tileM > 0) {
+    // One plane per tile at multiples of the tile size (coordinates in metres: tiles line up);
+    // tiles with fewer than 4 points are left out.
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
+    std::size_t tiles = 0;
+    const ClippedFit f = fitWithClipping(
+        n, clipSigmas,
+        [&](int, const std::vector<std::uint32_t>& active, std::vector<std::uint32_t>& used,
+            std::vector<double>& residuals) {
+          keyed.clear();
+          for (std::uint32_t i : active) {
+            const auto tx = std::uint32_t(std::int64_t(std::floor(x[i] / tileM)));
+            const auto ty = std::uint32_t(std::int64_t(std::floor(y[i] / tileM)));
+            keyed.emplace_back(std::uint64_t(tx) << 32 | std::uint64_t(ty), i);
+          }
+          std::sort(keyed.begin(), keyed.end());
+          int parameters = 0;
+          tiles = 0;
+          for (std::size_t a = 0; a < keyed.size();) {
+            std::size_t b = a;
+            while (b < keyed.size() && keyed[b].first == keyed[a].first) ++b;
+            if (b - a >= 4) {
+              gx.clear(), gy.clear(), gh.clear();
+              for (std::size_t k = a; k < b; ++k) {
+                const std::uint32_t i = keyed[k].second;
+                gx.push_back(x[i]), gy.push_back(y[i]), gh.push_back(h[i]);
+                used.push_back(i);
+              }
+              const PlaneFit fit = fitPlaneResiduals(gx, gy, gh, &gr);
+              residuals.insert(residuals.end(), gr.begin(), gr.end());
+              parameters += fit.parameters;
+              ++tiles;
+            }
+            a = b;
+          }
+          return parameters;
+        });
+    finish(f, int(tiles), 0);
+    return out;
+  }
+  // One plane per region.
+  auto planeFit = [&](int round, const std::vector<std::uint32_t>& active,
+                      std::vector<std::uint32_t>& used, std::vector<double>& residuals) {
+    used = active;
+    if (round == 0) {  // the whole region's fit above (no copy)
+      residuals = gr;
+      return whole.parameters;
+    }
+    gx.clear(), gy.clear(), gh.clear();
+    for (std::uint32_t i : active) gx.push_back(x[i]), gy.push_back(y[i]), gh.push_back(h[i]);
+    const PlaneFit fit = fitPlaneResiduals(gx, gy, gh, &residuals);
+    return fit.parameters;
+  };
+  const ClippedFit plane = fitWithClipping(n, clipSigmas, planeFit);
+  finish(plane, 1, 0);
+  if (maxPlanes <= 1 || n < 24) return out;
+
+  // Piecewise-planar envelopes of 2..maxPlanes planes compete with the plane by the Bayesian
+  // information criterion m ln(SSR / used) + parameters ln m, with m the effective number of
+  // samples: the occupied ~2 m cells, not the points (a rough surface's residuals are
+  // correlated over its correlation length; counting every point would reward fitting the
+  // roughness itself). Tried only when the plane leaves structure that local planes do not: its
+  // residual variance is more than twice the median variance of ~2 m cell planes (a rough but
+  // flat surface stays near 1; a pitched roof is hundreds).
+  std::vector<double> lx(n), ly(n);
+  for (std::size_t i = 0; i < n; ++i) lx[i] = x[i] - x[0], ly[i] = y[i] - y[0];
+  const FacetCells cells = facetCells(lx, ly, h);
+  const double planeVariance = plane.dof > 0 ? plane.ssr / plane.dof : 0.0;
+  if (!(cells.cellVariance >= 0) || !(planeVariance > 2.0 * cells.cellVariance)) return out;
+  const double samples = double(std::min<std::size_t>(n, cells.occupied));
+  // The loss over every point: a clipped point counts as a residual at the clipping limit (a
+  // model must not win by calling the surface it misfits outliers).
+  auto score = [&](const ClippedFit& f) {
+    const double loss = f.ssr + double(n - f.used) * (std::isfinite(f.limit) ? f.limit * f.limit : 0.0);
+    return loss > 0 ? samples * std::log(loss / double(n)) + f.parameters * std::log(samples)
+                    : -INFINITY;
+  };
+  double best = score(plane);
+  for (int k = 2; k <= std::min(maxPlanes, 4); ++k) {
+    const std::vector<Plane3> start = facetPlanes(cells, k);
+    if (int(start.size()) < k) break;
+    for (int sign : {1, -1}) {
+      std::vector<Plane3> planes = start;
+      const ClippedFit f = fitWithClipping(
+          n, clipSigmas,
+          [&](int round, const std::vector<std::uint32_t>& active,
+              std::vector<std::uint32_t>& used, std::vector<double>& residuals) {
+            used = active;
+            refineEnvelope(lx, ly, h, active, sign, round == 0 ? 30 : 8, planes, residuals);
+            return 3 * int(planes.size());
+          });
+      const double s = score(f);
+      if (s < best) best = s, finish(f, int(planes.size()), sign);
+    }
+  }
   return out;
 }
 
@@ -637,8 +1044,10 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
       st.surfacePoints = s.h.size();
       st.estimated = st.surfacePoints >= options.minPoints;
       if (st.estimated) {
-        const SurfaceFit fit =
-            fitRegionSurface(s.x, s.y, s.h, options.detrendTileM, options.clipSigmas);
+        const SurfaceFit fit = fitRegionSurface(s.x, s.y, s.h, options.detrendTileM,
+                                                options.clipSigmas, options.maxPlanes);
+        st.detrendPlanes = fit.planes;
+        st.envelope = fit.envelope;
         st.meanHeight = fit.mean;
         st.sigmaHRaw = fit.sigma;
         st.sigmaHRobust = fit.robustSigma;
@@ -654,32 +1063,16 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
         st.multiReturnShare = double(st.multiPulses) / double(st.pulses);
         st.vegetated = st.multiReturnShare >= options.vegetationShare;
         if (st.vegetated && !s.firstH.empty()) {
-          // The canopy surface: the highest first return per canopy cell.
-          s.cells.clear();
-          const double inv = 1.0 / options.canopyCellM;
-          for (std::size_t k = 0; k < s.firstH.size(); ++k) {
-            if (s.firstH[k] < options.canopyMinHeightM) continue;  // a hit through a gap
-            const auto cx = std::int64_t(std::floor((s.fx[k] - s.fx[0]) * inv)) + (1 << 20);
-            const auto cy = std::int64_t(std::floor((s.fy[k] - s.fy[0]) * inv)) + (1 << 20);
-            s.cells.emplace_back(std::uint64_t(cx) << 32 | std::uint64_t(cy), k);
-          }
-          std::sort(s.cells.begin(), s.cells.end());
-          std::vector<double> cx, cy, ch;
-          cx.reserve(s.cells.size()), cy.reserve(s.cells.size()), ch.reserve(s.cells.size());
-          for (std::size_t a = 0; a < s.cells.size();) {
-            std::size_t next = a, top = s.cells[a].second;
-            for (; next < s.cells.size() && s.cells[next].first == s.cells[a].first; ++next)
-              if (s.firstH[s.cells[next].second] > s.firstH[top]) top = s.cells[next].second;
-            cx.push_back(s.fx[top]), cy.push_back(s.fy[top]), ch.push_back(s.firstH[top]);
-            a = next;
-          }
-          if (ch.size() >= options.minPoints && options.surface == SurfacePoints::First) {
-            const SurfaceFit canopy = fitRegionSurface(cx, cy, ch, 0.0, 0.0);
+          const CanopySurface canopy = canopySurface(s.fx, s.fy, s.firstH, options, s.cells);
+          if (canopy.cells >= options.minPoints && options.surface == SurfacePoints::First) {
             st.canopySurface = true;
-            st.sigmaH = st.sigmaHRaw = canopy.sigma;
+            st.sigmaH = canopy.sigma;
+            st.sigmaHRaw = canopy.sigmaRaw;
             st.sigmaHRobust = canopy.robustSigma;
           }
-          st.canopyHeight = percentileInPlace(s.firstH, options.canopyPercentile);
+          st.canopyHeight = canopy.cells > 0
+                                ? canopy.height
+                                : percentileInPlace(s.firstH, options.canopyPercentile);
         }
       }
       if (result.firstLastAvailable && st.matchedPulses > 0) {

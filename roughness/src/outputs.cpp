@@ -224,6 +224,14 @@ std::vector<std::filesystem::path> writeRoughnessOutputs(const RoughnessResult& 
   real("sigma_h_robust", [&](std::size_t r) { return stats[r].sigmaHRobust; });
   real("slope_deg", [&](std::size_t r) { return stats[r].slopeDeg; });
   integer("clipped_points", [&](std::size_t r) { return stats[r].clippedPoints; });
+  text("detrend", [&](std::size_t r) {
+    const RegionStats& st = stats[r];
+    if (!st.estimated) return std::string();
+    if (st.canopySurface) return std::string("canopy_mean");
+    if (st.envelope != 0)
+      return concat(st.envelope > 0 ? "min" : "max", "_of_", st.detrendPlanes, "_planes");
+    return std::string(st.detrendPlanes > 1 || estimate.detrendTileM > 0 ? "tiles" : "plane");
+  });
   text("sigma_source", [&](std::size_t r) {
     return std::string(!stats[r].estimated      ? ""
                        : stats[r].canopySurface ? "canopy_surface"
@@ -404,6 +412,8 @@ std::vector<std::filesystem::path> writeRoughnessOutputs(const RoughnessResult& 
     doc["canopy_percentile"] = estimate.canopyPercentile;
     doc["canopy_cell_m"] = estimate.canopyCellM;
     doc["detrend_tile_m"] = estimate.detrendTileM;
+    doc["max_planes"] = estimate.maxPlanes;
+    doc["clip_sigmas"] = estimate.clipSigmas;
     doc["clip_sigmas"] = estimate.clipSigmas;
     doc["pulses_available"] = result.returnsAvailable;
     doc["first_last_available"] = result.firstLastAvailable;

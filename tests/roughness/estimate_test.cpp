@@ -1,6 +1,8 @@
 // Per-region statistics on in-memory clouds with known statistics.
 #include <algorithm>
+#include <map>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <random>
 
@@ -124,6 +126,55 @@ TEST(RoughnessPlaneFit, OutliersAreClippedAndTilesRemoveAGableRoof) {
   EXPECT_EQ(tiles.used, 400u);
   // 4 tiles of 100 points, each a plane plus the +-d checkerboard: dof = 400 - 12.
   EXPECT_NEAR(tiles.sigma, d * std::sqrt(400.0 / 388.0), 1e-9);
+}
+
+// Automatic detrending: a rotated hip roof (the minimum of 4 planes), a gable roof (2), a valley
+// (the maximum of 2) and a flat rough surface, each with Gaussian noise of 3 cm on a jittered
+// 0.3 m grid at UTM coordinates: the envelope of the right kind and size is chosen and sigma_h
+// is the noise's; a flat surface keeps one plane.
+TEST(RoughnessEstimate, EnvelopeOfPlanesChosenByBic) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.03);
+  std::uniform_real_distribution<double> jitter(-0.1, 0.1);
+  const double angle = 0.5, ca = std::cos(angle), sa = std::sin(angle);
+  auto surface = [&](auto&& height, double sigma) {
+    std::vector<double> x, y, h;
+    for (int i = 0; i < 40; ++i)
+      for (int j = 0; j < 30; ++j) {
+        const double u = -6.0 + i * 0.3 + jitter(rng), v = -4.5 + j * 0.3 + jitter(rng);
+        x.push_back(513000.0 + ca * u - sa * v);
+        y.push_back(5403000.0 + sa * u + ca * v);
+        h.push_back(height(u, v) + sigma * noise(rng) / 0.03);
+      }
+    return fitRegionSurface(x, y, h, 0.0, 5.0, 4);
+  };
+  const double t = std::tan(40.0 * std::numbers::pi / 180.0);
+  const SurfaceFit hip = surface(
+      [&](double u, double v) {
+        return 6.0 + std::min({4.5 * t - t * std::abs(v), 6.0 * t - t * std::abs(u)});
+      },
+      0.03);
+  EXPECT_EQ(hip.envelope, 1);
+  EXPECT_EQ(hip.planes, 4);
+  EXPECT_NEAR(hip.sigma, 0.03, 0.0015);
+  const SurfaceFit gable =
+      surface([&](double, double v) { return 6.0 + 4.5 * t - t * std::abs(v); }, 0.03);
+  EXPECT_EQ(gable.envelope, 1);
+  EXPECT_EQ(gable.planes, 2);
+  EXPECT_NEAR(gable.sigma, 0.03, 0.0015);
+  const SurfaceFit valley = surface([&](double u, double) { return 0.3 * std::abs(u); }, 0.03);
+  EXPECT_EQ(valley.envelope, -1);
+  EXPECT_EQ(valley.planes, 2);
+  EXPECT_NEAR(valley.sigma, 0.03, 0.0015);
+  // A rough flat surface (0.2 m, uncorrelated): one plane, nothing of the roughness removed.
+  const SurfaceFit lawn = surface([&](double, double) { return 0.0; }, 0.2);
+  EXPECT_EQ(lawn.envelope, 0);
+  EXPECT_EQ(lawn.planes, 1);
+  EXPECT_NEAR(lawn.sigma, 0.2, 0.01);
+  // With one plane allowed, the hip roof keeps its shape in sigma_h (metres, not centimetres).
+  std::vector<double> x{513000, 513010, 513000, 513010, 513005}, y{5403000, 5403000, 5403010, 5403010, 5403005};
+  std::vector<double> h{0, 0, 0, 0, 5};
+  EXPECT_EQ(fitRegionSurface(x, y, h, 0.0, 0.0, 4).planes, 1);  // too few points: a plane
 }
 
 TEST(RoughnessEstimate, GaussianNoiseOnTiltedPlanesAtUtmCoordinates) {
@@ -406,7 +457,9 @@ PulseScene makePulseScene() {
 
 TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   PulseScene s = makePulseScene();
-  const RoughnessResult r = estimateRoughness(s.cloud, &s.dtm, gridOptions(10.0));
+  EstimateOptions options = gridOptions(10.0);
+  options.canopyCellM = 1.0;
+  const RoughnessResult r = estimateRoughness(s.cloud, &s.dtm, options);
   ASSERT_EQ(r.regions.size(), 2u);
   EXPECT_TRUE(r.returnsAvailable);
   EXPECT_TRUE(r.firstLastAvailable);
@@ -428,10 +481,36 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   EXPECT_NEAR(forest.firstLastMean, sum / 400, 1e-5);
   EXPECT_NEAR(forest.firstLastMax, max, 1e-5);
   EXPECT_TRUE(forest.vegetated);
-  // Canopy height: the 95th percentile (linear interpolation) of first-return heights.
-  std::sort(firsts.begin(), firsts.end());
-  const double pos = 0.95 * 999;
-  const double p95 = firsts[int(pos)] + (pos - int(pos)) * (firsts[int(pos) + 1] - firsts[int(pos)]);
+  // Canopy height: the 95th percentile (linear interpolation) of the canopy-surface cells: the
+  // highest first return per 1 m cell (cells from the region's first point, at 0.3, 0.3), less
+  // the low cells beside a canopy cell (pulses through a crown's edge).
+  std::map<std::pair<int, int>, double> top;
+  for (int i = 0; i < 1000; ++i) {
+    const double x = 0.3 + (i % 30) * 0.32, y = 0.3 + (i / 30) * 0.28;
+    const std::pair<int, int> cell{int(std::floor(x - 0.3 + 1e-9)), int(std::floor(y - 0.3 + 1e-9))};
+    const auto it = top.find(cell);
+    top[cell] = it == top.end() ? firsts[i] : std::max(it->second, firsts[i]);
+  }
+  std::vector<double> cells;
+  int dropped = 0;
+  for (const auto& [cell, h] : top) {
+    bool besideCanopy = false;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy) {
+        const auto it = top.find({cell.first + dx, cell.second + dy});
+        besideCanopy |= it != top.end() && it->second >= 2.0;
+      }
+    if (h < 2.0 && besideCanopy) {
+      ++dropped;
+      continue;
+    }
+    cells.push_back(h);
+  }
+  EXPECT_GT(dropped, 0);  // columns without a multi-return pulse
+  std::sort(cells.begin(), cells.end());
+  const double pos = 0.95 * double(cells.size() - 1);
+  const double p95 = cells[std::size_t(pos)] +
+                     (pos - std::floor(pos)) * (cells[std::size_t(pos) + 1] - cells[std::size_t(pos)]);
   EXPECT_NEAR(forest.canopyHeight, p95, 1e-5);
   // sigma_h uses first returns only: 1000 surface points, not the 1800 points; vegetated, so
   // sigma_h is that of the canopy surface (highest first return per 1 m cell).
@@ -439,8 +518,11 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   EXPECT_TRUE(forest.canopySurface);
   // Canopy heights span 8.0 .. 9.1 m: the canopy surface's sigma is within that spread, far
   // below the 4 m of first returns mixing crowns and ground.
-  EXPECT_GT(forest.sigmaH, 0.05);
-  EXPECT_LT(forest.sigmaH, 0.55);
+  EXPECT_GT(forest.sigmaHRaw, 0.05);
+  EXPECT_LT(forest.sigmaHRaw, 0.55);
+  // The cell tops here vary from cell to cell without spatial correlation: all nugget (the
+  // noise of the first return's depth), so the noise-free canopy sigma is below the raw one.
+  EXPECT_LE(forest.sigmaH, forest.sigmaHRaw);
 
   const RegionStats& field = r.stats[1];
   EXPECT_EQ(field.multiReturnShare, 0.0);

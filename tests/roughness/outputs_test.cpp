@@ -95,7 +95,7 @@ TEST(RoughnessOutputs, WritesRastersTableAndMaterials) {
   std::getline(csv, row2);
   EXPECT_EQ(header,
             "id,name,centre_x,centre_y,points,height_points,surface_points,estimated,sigma_h,"
-            "sigma_h_raw,sigma_h_robust,slope_deg,clipped_points,sigma_source,mean_height,pulses,multi_pulses,matched_pulses,"
+            "sigma_h_raw,sigma_h_robust,slope_deg,clipped_points,detrend,sigma_source,mean_height,pulses,multi_pulses,matched_pulses,"
             "multi_return_share,first_last_mean,first_last_max,vegetated,canopy_height,class_X,"
             "material_X,class_L,material_L,class_P,material_P,flags");
   EXPECT_EQ(row0.substr(0, 51), "0_0,,513005.000,5403005.000,400,400,400,1,0.0200754");

@@ -1,8 +1,13 @@
 // Accuracy against the synthetic city's truth (lisar synth): per truth region, sigma_h, the
-// multi-return share and the canopy height. Prints a per-class table (docs/notes/issue-5.md).
+// multi-return share and the canopy height, with the default options (automatic detrending:
+// a plane or an envelope of planes per region, canopy surface in vegetated regions). Asserts
+// the issue's criteria and prints a per-class table beside two fixed detrendings (one plane per
+// region, 2 m tiles) for comparison (docs/notes/issue-5.md). LISAR_VERBOSE=1 prints every
+// eligible region; LISAR_SYNTH_SEED=N runs another seed.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 
 #include "lisar/core/progress.hpp"
@@ -30,7 +35,7 @@ TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
   Progress::setQuiet(true);
   SynthOptions so;
   so.extent = 200.0;
-  so.seed = 1;
+  so.seed = std::getenv("LISAR_SYNTH_SEED") ? std::strtoull(std::getenv("LISAR_SYNTH_SEED"), nullptr, 10) : 1;
   const SyntheticCity city = generateCity(so);
   const PointCloud cloud = scanCityToCloud(city);
   const RasterF dtm = city.dtm();
@@ -42,8 +47,11 @@ TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
   o.regions.kind = RegionKind::Labels;
   o.labels = labels;
   o.rangeNoiseM = so.rangeNoise;
-  const RoughnessResult plane = estimateRoughness(cloud, &dtm, o);
-  o.detrendTileM = 2.0;  // pitched roofs: one plane per 2 m tile
+  const RoughnessResult plane = estimateRoughness(cloud, &dtm, o);  // the default: automatic
+  EstimateOptions fixedPlane = o;
+  fixedPlane.maxPlanes = 1;  // one plane per region
+  const RoughnessResult one = estimateRoughness(cloud, &dtm, fixedPlane);
+  o.detrendTileM = 2.0;  // one plane per 2 m tile
   const RoughnessResult tiled = estimateRoughness(cloud, &dtm, o);
   ASSERT_EQ(plane.regions.size(), city.regions().size());
 
@@ -63,7 +71,7 @@ TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
   for (std::size_t c = 0; c < labels.values.size(); ++c)
     if (labels.values[c] > 0) canopyCells[labels.values[c]].push_back(dsm.values[c] - dtm.values[c]);
 
-  std::map<std::string, Tally> sigmaTally, tiledTally;
+  std::map<std::string, Tally> sigmaTally, oneTally, tiledTally;
   int shareChecked = 0, shareWithin = 0, canopyChecked = 0, canopyWithin = 0;
   double worstShare = 0, worstCanopy = 0;
   for (std::size_t r = 0; r < plane.regions.size(); ++r) {
@@ -72,10 +80,24 @@ TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
     const RegionStats& s = plane.stats[r];
     const RegionStats& t = tiled.stats[r];
     ASSERT_TRUE(s.estimated) << truth.name;
+    if (std::getenv("LISAR_VERBOSE") && truth.roughness >= 2 * so.rangeNoise)
+      std::printf("REG %-16s %-14s truth %8.4f est %8.4f (%+6.1f%%) tiled %8.4f planes %d env %d "
+                  "n %llu clip %llu share %.3f canopy %.2f\n",
+                  truth.className.c_str(), truth.name.c_str(), truth.roughness, s.sigmaH,
+                  100 * (s.sigmaH - truth.roughness) / truth.roughness, t.sigmaH, s.detrendPlanes,
+                  s.envelope, (unsigned long long)s.surfacePoints,
+                  (unsigned long long)s.clippedPoints, s.multiReturnShare, s.canopyHeight);
+    if (std::getenv("LISAR_VERBOSE") && truth.roughness >= 2 * so.rangeNoise)
+      for (const SynthBuilding& b : city.buildings())
+        if (b.regionId == id)
+          std::printf("    %s roof %s pitch %.1f eave %.1f top %.1f\n", b.kind.c_str(),
+                      b.roofType.c_str(), b.pitchDeg, b.eaveZ - b.groundZ, b.topZ - b.groundZ);
     if (truth.roughness >= 2 * so.rangeNoise) {
       const double tol = std::max(0.1 * truth.roughness, 0.01);
-      for (auto* pair : {&sigmaTally, &tiledTally}) {
-        const double est = pair == &sigmaTally ? s.sigmaH : t.sigmaH;
+      for (auto* pair : {&sigmaTally, &oneTally, &tiledTally}) {
+        const double est = pair == &sigmaTally ? s.sigmaH
+                           : pair == &oneTally ? one.stats[r].sigmaH
+                                               : t.sigmaH;
         Tally& tally = (*pair)[truth.className];
         ++tally.eligible;
         tally.within += std::abs(est - truth.roughness) <= tol;
@@ -101,28 +123,34 @@ TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
     }
   }
   std::printf("sigma_h within 10%% (or 1 cm) of the truth, regions with truth >= 2 x noise:\n");
-  std::printf("  %-16s %9s %14s %12s %14s %12s\n", "class", "eligible", "plane: within",
-              "worst", "2 m tiles: in", "worst");
+  std::printf("  %-16s %8s %9s %8s %11s %8s %11s %8s\n", "class", "eligible", "default", "worst",
+              "one plane", "worst", "2 m tiles", "worst");
   for (const auto& [name, tally] : sigmaTally)
-    std::printf("  %-16s %9d %14d %11.1f%% %14d %11.1f%%\n", name.c_str(), tally.eligible,
-                tally.within, 100 * tally.worst, tiledTally[name].within,
-                100 * tiledTally[name].worst);
+    std::printf("  %-16s %8d %9d %7.1f%% %11d %7.1f%% %11d %7.1f%%\n", name.c_str(),
+                tally.eligible, tally.within, 100 * tally.worst, oneTally[name].within,
+                100 * oneTally[name].worst, tiledTally[name].within, 100 * tiledTally[name].worst);
   std::printf("multi-return share within 0.05: %d of %d regions (worst %.3f)\n", shareWithin,
               shareChecked, worstShare);
   std::printf("canopy height within 10%%: %d of %d canopy regions (worst %.1f%%)\n", canopyWithin,
               canopyChecked, 100 * worstCanopy);
 
-  // What holds (measured on this seed; see docs/notes/issue-5.md):
-  for (const char* cls : {"road", "ground", "water"}) {
-    if (sigmaTally.count(cls)) {
-      EXPECT_EQ(sigmaTally[cls].within, sigmaTally[cls].eligible) << cls;
-    }
+  // The issue's criteria, every class at once with the default options.
+  int eligible = 0;
+  for (const auto& [name, tally] : sigmaTally) {
+    EXPECT_EQ(tally.within, tally.eligible) << name << ": worst " << 100 * tally.worst << "%";
+    eligible += tally.eligible;
   }
-  EXPECT_EQ(tiledTally["building"].within, tiledTally["building"].eligible);  // with 2 m tiles
-  EXPECT_LE(sigmaTally["high_vegetation"].worst, 0.3);  // canopy surface: within 30%
+  EXPECT_GE(eligible, 15);
+  EXPECT_GE(sigmaTally["building"].eligible, 3);  // pitched roofs
+  EXPECT_GE(sigmaTally["high_vegetation"].eligible, 3);
+  EXPECT_GE(sigmaTally["ground"].eligible, 3);
   EXPECT_EQ(shareWithin, shareChecked);
-  EXPECT_GT(canopyChecked, 0);
-  EXPECT_EQ(canopyWithin, canopyChecked);  // deterministic scene: worst 9.0% on seed 1
+  EXPECT_GE(shareChecked, 40);
+  EXPECT_GE(canopyChecked, 3);
+  EXPECT_EQ(canopyWithin, canopyChecked);
+  // What the automatic choice buys: one plane fails the pitched roofs, 2 m tiles the lawns.
+  EXPECT_LT(oneTally["building"].within, oneTally["building"].eligible);
+  EXPECT_LT(tiledTally["ground"].within, tiledTally["ground"].eligible);
 }
 
 }  // namespace

@@ -12,21 +12,42 @@
 // forests. `Last` uses last returns (the ground under vegetation); `All` every point. A cloud
 // without return numbers uses every point whatever the option.
 //
-// sigma_h: a least-squares plane h = a + b x + c y is fitted per region (the local trend: the
-// terrain slope, a tilted roof) and sigma_h is the standard deviation of the residuals with
-// n - 3 degrees of freedom; sigma_h_robust is 1.4826 x the median absolute deviation of the same
-// residuals. Outliers (a wall point, a bird, a point of the neighbouring region) would dominate a
-// standard deviation: residuals farther than clipSigmas x the robust sigma from the median are
-// dropped and the plane refitted (up to 5 rounds; Gaussian noise loses 0.006% of its points and
-// < 0.1% of its sigma at 4). detrendTileM > 0 fits one plane per tile of that size instead of
-// one per region (the trend of a gable roof or of hilly terrain is not one plane); the degrees
-// of freedom are n - 3 x tiles, tiles with fewer than 4 points are left out.
+// sigma_h: the local trend is removed and sigma_h is the standard deviation of the residuals
+// (degrees of freedom: points - parameters); sigma_h_robust is 1.4826 x the median absolute
+// deviation of the same residuals. The trend (maxPlanes > 1, the default 4: automatic):
+//   - a least-squares plane h = a + b x + c y per region (the terrain slope, a tilted roof), or
+//   - an envelope of 2..maxPlanes planes, the lower one min_k plane_k (a gable or hip roof is the
+//     minimum of its planes: ridges) or the upper one max_k plane_k (valleys), fitted by
+//     assigning each point to the plane forming the envelope there and refitting (Magnani &
+//     Boyd), started from ~2 m cell planes whose gradients are clustered into k groups.
+//   The envelopes are tried only when the plane leaves structure local planes do not (plane
+//   residual variance > 2 x the median variance of ~2 m cell planes; a rough flat surface stays
+//   near 1), and one wins over the plane by the Bayesian information criterion
+//   m ln(loss / n) + 3k ln m, with m the occupied ~2 m cells (the independent samples of a
+//   surface whose roughness is correlated over its correlation length: counting points would
+//   reward fitting the roughness) and the loss the squared residuals, a clipped point counting
+//   at the clipping limit. No class lookup: lawns and roads keep one plane, pitched roofs get
+//   their facets. detrendPlanes / envelope in RegionStats say what was chosen. maxPlanes = 1:
+//   always one plane (the literal definition); detrendTileM > 0: one plane per tile of
+//   that size instead (degrees of freedom n - 3 x tiles; tiles with < 4 points left out).
+// Outliers (a wall point, a bird, a point of the neighbouring region) would dominate a standard
+// deviation: residuals farther than clipSigmas (default 5) x the robust sigma from the median
+// are dropped and the trend refitted (up to 5 rounds). 5, not 4: the roughness of a real or
+// synthetic surface is not Gaussian (the synth's bilinear value noise is a scale mixture with
+// heavier tails), and at 4 a tiled roof loses up to 9% of its sigma_h to clipping.
 // Vegetated regions: the visible surface is the canopy, and first returns reach into and through
-// the crowns; sigma_h there is that of the canopy surface: the highest first return per
-// canopyCellM cell (first returns below canopyMinHeightM, hits through gaps, left out),
-// plane-detrended (sigma source "canopy_surface"; range noise not removed, it is
-// small against the canopy's metres; only with surface = First). With rangeNoiseM > 0 the known LiDAR noise is removed in quadrature:
-// sigma_h = sqrt(max(0, raw^2 - noise^2)) (raw values are kept too).
+// the crowns; sigma_h there is that of the canopy surface (sigma source "canopy_surface"; only
+// with surface = First): the highest first return per canopy cell (canopyCellM, 0: the size that
+// holds about 5 first returns, 0.7 m at 10 pulses/m^2); a cell lower than canopyMinHeightM next
+// to a canopy cell is left out (pulses through a crown's thin edge), low cells amid low cells
+// are gaps and count; the standard deviation of the cell heights about their mean (no plane:
+// heights are above the ground already) less, in quadrature, the variogram nugget 2 g(1) - g(2)
+// (g: semivariance at 1 and 2 cells; the cell-to-cell noise of how deep the first return lies
+// in a porous crown), averaged over four grids shifted by half a cell. The canopy height is the
+// canopyPercentile-th percentile of the cell heights. This matches the synth's truth: the RMS
+// of the top surface (crowns solid) above the terrain over the region's cells.
+// With rangeNoiseM > 0 the known LiDAR noise is removed in quadrature from the point-based
+// sigma_h: sigma_h = sqrt(max(0, raw^2 - noise^2)) (raw values are kept too).
 //
 // Pulses: a pulse is identified by its GPS time; its first return has return number 1 and its
 // last return == number of returns. A pulse belongs to the region of its first return. The
@@ -34,7 +55,7 @@
 // numbers only); first-minus-last is the HAG of the first return minus that of the matched last
 // return of the same pulse (needs GPS times too). A region is "vegetated" when its multi-return
 // share is at least vegetationShare; its canopy height is then the canopyPercentile-th percentile
-// of the HAG of its first returns.
+// of its canopy-surface cells (of its first returns when it has no canopy cell).
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -60,8 +81,9 @@ struct EstimateOptions {
   double vegetationShare = 0.25;              // multi-return share from which a region is vegetated
   double canopyPercentile = 95.0;             // percentile of first-return HAG for canopy height
   double detrendTileM = 0.0;                  // > 0: a plane per tile of this size (m), not per region
-  double clipSigmas = 4.0;                    // drop residuals beyond this x robust sigma; 0: keep all
-  double canopyCellM = 1.0;                   // vegetated regions: cell of the canopy surface (m)
+  int maxPlanes = 4;                          // envelopes of up to this many planes (1: a plane)
+  double clipSigmas = 5.0;                    // drop residuals beyond this x robust sigma; 0: keep all
+  double canopyCellM = 0.0;                   // canopy surface cell (m); 0: ~5 first returns a cell
   double canopyMinHeightM = 2.0;              // first returns lower than this are not canopy (m)
   double rasterCellM = 1.0;                   // raster cell for polygon and class regions
   std::uint64_t maxRasterCells = 25'000'000;  // a larger grid is refused (memory)
@@ -81,6 +103,8 @@ struct RegionStats {
   double sigmaHRobust = kNaN;       // 1.4826 x MAD of the plane residuals (m)
   double slopeDeg = kNaN;           // slope of the fitted plane
   std::uint64_t clippedPoints = 0;  // surface points dropped as outliers
+  int detrendPlanes = 0;            // planes of the removed trend (tiles: tiles fitted)
+  int envelope = 0;                 // +1 lower / -1 upper envelope of the planes, 0 none
   bool canopySurface = false;       // sigma_h from the canopy surface (vegetated region)
   // Pulse statistics (available only when the cloud has return numbers / GPS times).
   std::uint64_t pulses = 0;         // first returns in the region
@@ -130,8 +154,12 @@ PlaneFit fitPlaneResiduals(const std::vector<double>& x, const std::vector<doubl
 struct SurfaceFit {
   double sigma = kNaN, robustSigma = kNaN, mean = kNaN, slopeDeg = kNaN;
   std::uint64_t used = 0, clipped = 0;
+  int planes = 0;    // planes of the chosen trend (tiles: the tiles fitted)
+  int envelope = 0;  // +1: lower envelope (min) of the planes, -1: upper (max), 0: none
 };
+// maxPlanes > 1: envelopes of 2..maxPlanes (<= 4) planes compete with the one plane (see above).
 SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<double>& y,
-                            const std::vector<double>& h, double tileM, double clipSigmas);
+                            const std::vector<double>& h, double tileM, double clipSigmas,
+                            int maxPlanes = 1);
 
 }  // namespace lisar::roughness
