@@ -13,6 +13,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libpng-dev zlib1g-dev
   libeigen3-dev libboost-dev
   munge slurmctld slurmd slurm-client
+  gnuplot-nox  # bench/plot_tradeoffs.sh only
 )
 missing=()
 for p in "${packages[@]}"; do
