@@ -6,6 +6,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -59,7 +60,7 @@ struct Row {
   std::size_t triangles;
   int size, k;
   RenderStats stats;
-  double cpuS = 0;
+  double cpuS = 0, wallS = 0;
 };
 
 // CPU seconds of the whole process (all threads: llvmpipe rasterises on several).
@@ -90,31 +91,41 @@ Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int r
   sensor.cols = size;
   sensor.azimuth0M = 0.5;
   sensor.range0M = 0.5 - 20 * std::cos(theta);  // leaves room for the layover of 40 m towers
-  std::vector<double> prep, count, up, render, read, scatter, total, cpu;
+  std::vector<double> prep, count, up, cull, render, read, scatter, total, cpu, wall;
   Row row{mesh.faces.size(), size, k, {}};
   for (int r = 0; r < runs; ++r) {
     RenderStats s;
     const double c0 = cpuSeconds();
-    renderer.render(mesh, sensor, &s);
+    const auto w0 = std::chrono::steady_clock::now();
+    renderer.render(mesh, sensor, &s);  // the image is freed here, as a caller would
+    wall.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count());
     cpu.push_back(cpuSeconds() - c0);
     prep.push_back(s.prepareS), count.push_back(s.countS);
-    up.push_back(s.uploadS), render.push_back(s.renderS), read.push_back(s.readbackS);
+    up.push_back(s.uploadS), cull.push_back(s.cullS), render.push_back(s.renderS);
+    read.push_back(s.readbackS);
     scatter.push_back(s.scatterS), total.push_back(s.totalS);
     row.stats = s;
   }
   row.stats.prepareS = median(prep), row.stats.countS = median(count);
-  row.stats.uploadS = median(up), row.stats.renderS = median(render);
+  row.stats.uploadS = median(up), row.stats.cullS = median(cull);
+  row.stats.renderS = median(render);
   row.stats.readbackS = median(read), row.stats.scatterS = median(scatter);
   row.stats.totalS = median(total);
+  row.wallS = median(wall);
   row.cpuS = median(cpu);
   return row;
 }
 
 void print(const Row& r, double baseline) {
-  std::printf("%10zu %5d x %-5d %2d %9lld %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %7.2f %8.3f\n",
-              r.triangles, r.size, r.size, r.k, r.stats.viewCols * r.stats.viewRows,
-              r.stats.prepareS, r.stats.countS, r.stats.uploadS, r.stats.renderS, r.stats.readbackS,
-              r.stats.scatterS, r.stats.totalS, r.stats.totalS / baseline, r.cpuS);
+  const double drawn = double(r.stats.triangles - r.stats.degenerate) + r.stats.shadowTriangles +
+                       r.stats.mirrorTriangles;
+  std::printf(
+      "%10zu %5d x %-5d %2d %9lld %7.2fM %7.3f %7.3f %7.3f %7.3f %7.3f %8.3f %7.3f %7.3f %6.2f "
+      "%7.3f %5.2f\n",
+      r.triangles, r.size, r.size, r.k, r.stats.viewCols * r.stats.viewRows, drawn / 1e6,
+      r.stats.prepareS, r.stats.countS, r.stats.uploadS, r.stats.cullS, r.stats.renderS,
+      r.stats.readbackS, r.stats.scatterS, r.stats.totalS, r.stats.totalS / baseline, r.cpuS,
+      r.cpuS / r.stats.totalS);
   std::fflush(stdout);
 }
 
@@ -123,16 +134,28 @@ void print(const Row& r, double baseline) {
 int main(int argc, char** argv) {
   bool quick = false;
   int runs = 3;
+  struct {
+    std::size_t triangles = 0;
+    int size = 0, k = 1;
+  } single;
   lisar::GlRendererOptions options;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick"))
       quick = true;
     else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc)
       runs = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--case") && i + 3 < argc) {
+      single.triangles = std::strtoul(argv[++i], nullptr, 10);
+      single.size = std::atoi(argv[++i]);
+      single.k = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      options.threads = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--device") && i + 1 < argc)
       options.device = std::atoi(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: bench_render [--quick] [--runs N] [--device I]\n");
+      std::fprintf(stderr,
+                   "usage: bench_render [--quick] [--runs N] [--threads T] [--device I] [--case "
+                   "TRIANGLES SIZE K]\n");
       return 2;
     }
   }
@@ -141,10 +164,20 @@ int main(int argc, char** argv) {
       "renderer: %s\nmedian of %d runs; seconds; ratio = total / total of the reference "
       "(550k triangles, 2048 x 2048, k = 1)\n",
       renderer->description().c_str(), runs);
-  std::printf("cpu = process CPU seconds of one render (all threads)\n");
-  std::printf("%10s %13s %2s %9s %8s %8s %8s %8s %8s %8s %8s %7s %8s\n", "triangles", "image", "k",
-              "samples", "prepare", "count", "upload", "render", "readback", "scatter", "total",
-              "ratio", "cpu");
+  std::printf(
+      "drawn = triangles drawn per tile (visible + shadow + mirrored passes); stage columns are "
+      "the\n"
+      "render thread's wall seconds (count and scatter overlap the GL passes on worker threads);\n"
+      "cpu = process CPU seconds of one render (all threads, llvmpipe's included), cpu/wall = "
+      "their ratio\n");
+  std::printf("%10s %13s %2s %9s %8s %7s %7s %7s %7s %7s %8s %7s %7s %6s %7s %5s\n", "triangles",
+              "image", "k", "samples", "drawn", "prepare", "count", "upload", "cull", "render",
+              "readback", "scatter", "total", "ratio", "cpu", "c/w");
+  if (single.triangles) {
+    const Row row = measure(*renderer, single.triangles, single.size, single.k, runs);
+    print(row, row.stats.totalS);
+    return 0;
+  }
   const Row reference = measure(*renderer, 550000, 2048, 1, runs);
   const double base = reference.stats.totalS;
   print(reference, base);

@@ -1,14 +1,18 @@
 // The OpenGL/EGL SAR renderer (DESIGN.md, "Radiometry", suggested renderer): the scene is
 // rasterised from the sensor by an orthographic camera whose image plane is spanned by azimuth f
 // and elevation e, at k x the SAR sampling in azimuth. Each sensor-view sample stores the id of
-// the nearest triangle and its depth d = -u.p; everything else is a per-triangle constant for
-// flat triangles, so the samples are scattered into the SAR grid on the CPU (in double), where
-// sample (x, y, d) lands at azimuth x and range d. Passes per view tile:
+// the nearest triangle and its depth d = -u.p (read back from the depth buffer); everything else
+// is a per-triangle constant for flat triangles, so the samples are scattered into the SAR grid
+// on the CPU, where sample (x, y, d) lands at azimuth x and range d. Passes per view tile:
 //   1. visible: nearest surface (two-sided): single bounce, local incidence, height, layover;
-//   2. peel: the nearest front-facing surface behind the visible one: marks shadowed cells;
-//   3. double bounce: non-ground faces plus their mirror images in the ground plane; a sample
-//      whose nearest hit is mirrored went sensor -> ground -> wall and returns at
-//      (r(P) + r(P')) / 2 = range of the point's foot in the ground plane.
+//   2. peel: the nearest front-facing surface behind the visible one: marks shadowed cells
+//      (only front faces hidden at some sample are drawn; skipped when `shadow` is off);
+//   3. double bounce: the mirror images of the non-ground faces in the ground plane, where the
+//      visible hit is mirror-plane ground or nothing (the ray met no real facet first): the
+//      sample went sensor -> ground -> facet and returns at (r(P) + r(P')) / 2 = range of the
+//      point's foot in the ground plane (only mirrored faces near such samples are drawn).
+// The scatter of one pass runs on worker threads while the GL thread draws the next; it is split
+// by grid rows, so the image is the same bits for any number of threads.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -33,36 +37,32 @@ double seconds(Clock::time_point a, Clock::time_point b) {
 
 double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
+// The depth written is the window z = (d - dLo) / (dHi - dLo) of the orthographic projection,
+// d = -u.p; it is read back from the depth buffer, so each pass writes one colour (the face id).
 const char* kVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;  // relative to the scene origin
 uniform mat4 clipFromScene;
-uniform vec3 away;       // -u: depth grows away from the sensor
 uniform float mirrorZ2;  // twice the ground height (relative)
 uniform int mirrored;
-out float depthM;
 void main() {
   vec3 p = position;
   if (mirrored == 1) p.z = mirrorZ2 - p.z;
-  depthM = dot(away, p);
   gl_Position = clipFromScene * vec4(p, 1.0);
 }
 )";
 
 const char* kFragmentShader = R"(#version 450 core
-in float depthM;
 uniform uint idBase;
 uniform int peel;
-uniform float peelEpsilon;
+uniform float peelEpsilon;  // window-depth units
 layout(binding = 0) uniform sampler2D visibleDepth;
 layout(location = 0) out uint faceId;
-layout(location = 1) out float depthOut;
 void main() {
   if (peel == 1) {
     float visible = texelFetch(visibleDepth, ivec2(gl_FragCoord.xy), 0).r;
-    if (depthM <= visible + peelEpsilon) discard;
+    if (gl_FragCoord.z <= visible + peelEpsilon) discard;
   }
   faceId = idBase + uint(gl_PrimitiveID) + 1u;
-  depthOut = depthM;
 }
 )";
 
@@ -75,6 +75,7 @@ struct PreparedScene {
   std::vector<float> vertices;  // relative, xyz
   std::vector<std::uint32_t> visibleIdx, frontIdx, doubleIdx;     // index buffers (3 per face)
   std::vector<std::uint32_t> visibleFace, frontFace, doubleFace;  // primitive -> face
+  std::vector<std::uint32_t> frontVisible;  // per front entry: its entry in visibleFace
   // Per face (pixel units: power per sample / cell area).
   std::vector<float> power, dominant, incidenceDeg, coverage, rangeWidth, doublePower;
   std::vector<std::uint8_t> layover, isGround;
@@ -101,7 +102,12 @@ struct Accumulators {
   std::vector<float> countDouble;      // per cell: double-bounce samples
   std::vector<double> rowOutside[3];   // per grid row and pass: power beyond the range ends
   std::vector<std::uint32_t> ids[3];   // per sample of a tile and pass: face id
-  std::vector<float> depths[3];        // and depth
+  std::vector<float> depths[3];        // and window depth
+  std::vector<std::uint32_t> seen;     // per visible entry: samples where it is visible
+  std::vector<std::uint32_t> peelIdx, peelFace;      // the shadow pass's index list, prim -> face
+  std::vector<std::uint32_t> mirrorIdx, mirrorFace;  // the same for the double-bounce pass
+  std::vector<std::uint8_t> mirrorKeep;              // per double entry: drawn in this tile
+  std::vector<std::uint16_t> openPrefix;  // per tile row: prefix counts of ground/empty samples
 };
 
 class GlSarRenderer final : public SarRenderer {
@@ -132,7 +138,7 @@ class GlSarRenderer final : public SarRenderer {
   GLuint program_ = 0;
   int targetW_ = 0, targetH_ = 0;
   Accumulators acc_;
-  GLuint fbo_[2] = {0, 0}, idTex_[2] = {0, 0}, depthColorTex_[2] = {0, 0}, depthTex_[2] = {0, 0};
+  GLuint fbo_[2] = {0, 0}, idTex_[2] = {0, 0}, depthTex_[2] = {0, 0};
 };
 
 void GlSarRenderer::checkGl(const char* where) const {
@@ -179,7 +185,6 @@ void GlSarRenderer::releaseTargets() {
   if (!targetW_) return;
   gl.DeleteFramebuffers(2, fbo_);
   gl.DeleteTextures(2, idTex_);
-  gl.DeleteTextures(2, depthColorTex_);
   gl.DeleteTextures(2, depthTex_);
   targetW_ = targetH_ = 0;
 }
@@ -190,7 +195,6 @@ void GlSarRenderer::ensureTargets(int width, int height) {
   const auto& gl = context_.gl();
   gl.GenFramebuffers(2, fbo_);
   gl.GenTextures(2, idTex_);
-  gl.GenTextures(2, depthColorTex_);
   gl.GenTextures(2, depthTex_);
   for (int i = 0; i < 2; ++i) {
     auto texture = [&](GLuint tex, GLenum format) {
@@ -200,15 +204,12 @@ void GlSarRenderer::ensureTargets(int width, int height) {
       gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     };
     texture(idTex_[i], GL_R32UI);
-    texture(depthColorTex_[i], GL_R32F);
     texture(depthTex_[i], GL_DEPTH_COMPONENT32F);
     gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[i]);
     gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, idTex_[i], 0);
-    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, depthColorTex_[i],
-                            0);
     gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, depthTex_[i], 0);
-    const GLenum buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
-    gl.DrawBuffers(2, buffers);
+    const GLenum buffers[1] = {GL_COLOR_ATTACHMENT0};
+    gl.DrawBuffers(1, buffers);
     if (gl.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
       throw Error(
           concat("OpenGL: framebuffer of ", width, " x ", height, " samples is incomplete"));
@@ -314,6 +315,7 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
     if (facing) {
       scene.frontIdx.insert(scene.frontIdx.end(), tri, tri + 3);
       scene.frontFace.push_back(static_cast<std::uint32_t>(fi));
+      scene.frontVisible.push_back(static_cast<std::uint32_t>(scene.visibleFace.size() - 1));
     }
     bool isGround = true;
     for (std::uint32_t v : face)
@@ -517,7 +519,8 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                 scene.vertices.data(), GL_STATIC_DRAW);
   gl.EnableVertexAttribArray(0);
   gl.VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
-  const std::vector<std::uint32_t>* indexLists[3] = {&scene.visibleIdx, &scene.frontIdx,
+  const std::vector<std::uint32_t> emptyList;
+  const std::vector<std::uint32_t>* indexLists[3] = {&scene.visibleIdx, &emptyList,
                                                      &scene.doubleIdx};
   for (int i = 0; i < 3; ++i) {
     gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[1 + i]);
@@ -531,15 +534,13 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
 
   gl.UseProgram(program_);
   const GLint uClip = gl.GetUniformLocation(program_, "clipFromScene");
-  const GLint uAway = gl.GetUniformLocation(program_, "away");
   const GLint uMirrorZ2 = gl.GetUniformLocation(program_, "mirrorZ2");
   const GLint uMirrored = gl.GetUniformLocation(program_, "mirrored");
   const GLint uIdBase = gl.GetUniformLocation(program_, "idBase");
   const GLint uPeel = gl.GetUniformLocation(program_, "peel");
   const GLint uPeelEps = gl.GetUniformLocation(program_, "peelEpsilon");
-  gl.Uniform3f(uAway, float(-g.u[0]), float(-g.u[1]), float(-g.u[2]));
   gl.Uniform1f(uMirrorZ2, float(2 * scene.groundZRel));
-  gl.Uniform1f(uPeelEps, float(1e-3 + 1e-5 * (view.dHi - view.dLo)));
+  gl.Uniform1f(uPeelEps, float((1e-3 + 1e-5 * (view.dHi - view.dLo)) / (view.dHi - view.dLo)));
   gl.Enable(GL_DEPTH_TEST);
   gl.DepthFunc(GL_LESS);
   gl.DepthMask(GL_TRUE);
@@ -668,6 +669,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                      std::size_t iEnd) {
     const std::uint32_t* ids = acc_.ids[kind].data();
     const float* depths = acc_.depths[kind].data();
+    const double depthSpan = view.dHi - view.dLo;
     const std::uint32_t* visibleIds = acc_.ids[0].data();
     std::vector<double>& outsideRows = acc_.rowOutside[kind];
     for (int j = 0; j < th; ++j) {
@@ -680,7 +682,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
         if (row >= rows) continue;
         const std::size_t rowBase = std::size_t(row) * cols;
         double& outside = outsideRows[std::size_t(row)];
-        const double d = depths[at];
+        const double d = view.dLo + depthSpan * depths[at];
         if (kind == 0) {
           const std::uint32_t face = scene.visibleFace[id - 1];
           const double power = scene.power[face], dominantShare = scene.dominant[face];
@@ -700,7 +702,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
           image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
           image.count[rowBase + centre] += 1.f;
         } else if (kind == 1) {
-          const std::uint32_t face = scene.frontFace[id - 1];
+          const std::uint32_t face = acc_.peelFace[id - 1];
           double none = 0;
           spread(
               s * d, scene.rangeWidth[face],
@@ -711,7 +713,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
           // nearer than every mirrored one, so this is the depth test of real + mirrored.
           const std::uint32_t visible = visibleIds[at];
           if (visible && !scene.isGround[scene.visibleFace[visible - 1]]) continue;
-          const std::uint32_t face = scene.doubleFace[(id & ~kMirroredBit) - 1];
+          const std::uint32_t face = acc_.mirrorFace[(id & ~kMirroredBit) - 1];
           const double power = scene.doublePower[face];
           if (power <= 0) continue;
           // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
@@ -738,21 +740,67 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
         });
   };
 
-  forEachTile([&](long long tx, long long, int tw, int th, double y0) {
+  // Whether any sample within one sample of a mirrored face's footprint in the tile sees
+  // mirror-plane ground or nothing (conservative: the rasteriser's edge rule cannot reach
+  // further). Rows: the face's x extent within the band [j - 1, j + 1], widened by one sample.
+  auto mirrorMayCount = [&](const std::array<std::uint32_t, 3>& face, long long tx, long long ty,
+                            int tw, int th) -> std::uint8_t {
+    double x[3], y[3];
+    for (int c = 0; c < 3; ++c) {
+      const std::uint32_t v = face[c];
+      const Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1],
+                   2 * scene.groundZRel - scene.vertices[3 * v + 2]};
+      x[c] = (g.azimuth(p) - view.xLo) / view.dx - 0.5 - double(tx);  // tile sample i at x = i
+      y[c] = (g.elevation(p) - view.yLo) / view.dy - 0.5 - double(ty);
+    }
+    const double yLo = std::min({y[0], y[1], y[2]}), yHi = std::max({y[0], y[1], y[2]});
+    const double xLo = std::min({x[0], x[1], x[2]}), xHi = std::max({x[0], x[1], x[2]});
+    if (yHi + 1 < 0 || yLo - 1 > th - 1 || xHi + 1 < 0 || xLo - 1 > tw - 1) return 0;
+    const std::size_t stride = std::size_t(tw) + 1;
+    const int j0 = int(std::max(0.0, std::floor(yLo) - 1));
+    const int j1 = int(std::min(double(th - 1), std::ceil(yHi) + 1));
+    for (int j = j0; j <= j1; ++j) {
+      const double bandLo = j - 1, bandHi = j + 1;
+      double lo = INFINITY, hi = -INFINITY;
+      for (int a = 0; a < 3; ++a) {
+        const int b = (a + 1) % 3;
+        const double ya = y[a], yb = y[b];
+        double ta = 0, tb = 1;
+        if (ya == yb) {
+          if (ya < bandLo || ya > bandHi) continue;
+        } else {
+          const double u0 = (bandLo - ya) / (yb - ya), u1 = (bandHi - ya) / (yb - ya);
+          ta = std::max(0.0, std::min(u0, u1)), tb = std::min(1.0, std::max(u0, u1));
+          if (ta > tb) continue;
+        }
+        for (double tt : {ta, tb}) {
+          const double xe = x[a] + tt * (x[b] - x[a]);
+          lo = std::min(lo, xe), hi = std::max(hi, xe);
+        }
+      }
+      if (!(hi >= lo)) continue;
+      const int i0 = int(std::max(0.0, std::floor(lo) - 1));
+      const int i1 = int(std::min(double(tw - 1), std::ceil(hi) + 1));
+      const std::uint16_t* row = acc_.openPrefix.data() + std::size_t(j) * stride;
+      if (row[i1 + 1] != row[i0]) return 1;
+    }
+    return 0;
+  };
+
+  forEachTile([&](long long tx, long long ty, int tw, int th, double y0) {
     ++stats.tiles;
     auto pass = [&](int fbo, int peel, bool doubleBounce) {
       auto r0 = Clock::now();
       const int slot = doubleBounce ? 2 : peel;
       gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[fbo]);
       const GLuint zeroId[4] = {0, 0, 0, 0};
-      const GLfloat far[4] = {3e38f, 0, 0, 0}, one = 1.0f;
+      const GLfloat one = 1.0f;
       gl.ClearBufferuiv(GL_COLOR, 0, zeroId);
-      gl.ClearBufferfv(GL_COLOR, 1, far);
       gl.ClearBufferfv(GL_DEPTH, 0, &one);
       gl.Uniform1i(uPeel, peel);
       if (peel) {
         gl.ActiveTexture(GL_TEXTURE0);
-        gl.BindTexture(GL_TEXTURE_2D, depthColorTex_[0]);
+        gl.BindTexture(GL_TEXTURE_2D, depthTex_[0]);
       }
       auto draw = [&](GLuint indexBuffer, std::size_t count, int mirrored, GLuint base) {
         if (!count) return;
@@ -762,9 +810,9 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
         gl.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr);
       };
       if (doubleBounce)
-        draw(buffers[3], scene.doubleIdx.size(), 1, kMirroredBit);
+        draw(buffers[3], acc_.mirrorIdx.size(), 1, kMirroredBit);
       else if (peel)
-        draw(buffers[2], scene.frontIdx.size(), 0, 0);
+        draw(buffers[2], acc_.peelIdx.size(), 0, 0);
       else
         draw(buffers[1], scene.visibleIdx.size(), 0, 0);
       gl.Finish();
@@ -772,8 +820,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
       gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
       gl.ReadPixels(0, 0, tw, th, GL_RED_INTEGER, GL_UNSIGNED_INT, acc_.ids[slot].data());
-      gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
-      gl.ReadPixels(0, 0, tw, th, GL_RED, GL_FLOAT, acc_.depths[slot].data());
+      gl.ReadPixels(0, 0, tw, th, GL_DEPTH_COMPONENT, GL_FLOAT, acc_.depths[slot].data());
       if (peel) gl.BindTexture(GL_TEXTURE_2D, 0);
       checkGl(doubleBounce ? "double-bounce pass" : peel ? "shadow pass" : "visibility pass");
       auto r2 = Clock::now();
@@ -787,12 +834,87 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     pass(0, 0, false);
     normalize();
     detail::Background visibleJob(threads > 1, [&] { scatterAll(0, tx, tw, th, y0); });
+    // The double-bounce pass draws only the mirrored faces that can give one: a mirrored face
+    // counts only at samples whose visible hit is mirror-plane ground or nothing (scatter kind
+    // 2), and it hides only other mirrored faces at its own samples; a face with no such sample
+    // within a sample's distance of its footprint changes nothing and is dropped. Runs on a
+    // worker while the GL thread draws the shadow pass.
+    auto cullMirrored = [&] {
+      // Per tile row, prefix counts (mod 2^16: a span is at most 16385 samples) of the samples
+      // whose visible hit is ground or nothing: any span is then two reads.
+      const std::size_t stride = std::size_t(tw) + 1;
+      if (acc_.openPrefix.size() < stride * std::size_t(th))
+        detail::assignFresh(acc_.openPrefix, stride * std::size_t(th), std::uint16_t(0));
+      detail::parallelRanges(threads, std::size_t(th), 1, [&](int, std::size_t b, std::size_t e) {
+        for (std::size_t j = b; j < e; ++j) {
+          const std::uint32_t* ids = acc_.ids[0].data() + j * std::size_t(tw);
+          std::uint16_t* row = acc_.openPrefix.data() + j * stride;
+          std::uint16_t sum = 0;
+          row[0] = 0;
+          for (int i = 0; i < tw; ++i) {
+            const std::uint32_t v = ids[i];
+            sum = std::uint16_t(sum + (!v || scene.isGround[scene.visibleFace[v - 1]]));
+            row[i + 1] = sum;
+          }
+        }
+      });
+      acc_.mirrorKeep.assign(scene.doubleFace.size(), 0);
+      detail::parallelRanges(
+          threads, scene.doubleFace.size(), 1024, [&](int, std::size_t b, std::size_t e) {
+            for (std::size_t q = b; q < e; ++q)
+              acc_.mirrorKeep[q] = mirrorMayCount(mesh.faces[scene.doubleFace[q]], tx, ty, tw, th);
+          });
+    };
+    std::optional<detail::Background> cullJob;
+    if (mirror) cullJob.emplace(threads > 1, cullMirrored);
     std::optional<detail::Background> peelJob;
-    if (!scene.frontFace.empty()) {
+    if (sensor.shadow && !scene.frontFace.empty()) {
+      // The shadow pass draws only the front faces hidden somewhere: a face visible at all its
+      // samples is discarded by the peel test at each of them (same geometry, same depths), so
+      // dropping it changes nothing. Visible samples per face come from the visible pass.
+      const auto q0 = Clock::now();
+      acc_.seen.assign(nVisible, 0);
+      const std::uint32_t* visibleIds = acc_.ids[0].data();
+      const std::size_t n = std::size_t(tw) * std::size_t(th);
+      for (std::size_t i = 0; i < n; ++i)
+        if (visibleIds[i]) ++acc_.seen[visibleIds[i] - 1];
+      acc_.peelIdx.clear();
+      acc_.peelFace.clear();
+      for (std::size_t q = 0; q < scene.frontFace.size(); ++q) {
+        const std::uint32_t vi = scene.frontVisible[q];
+        if (counts[vi] > 0 && acc_.seen[vi] == counts[vi]) continue;
+        acc_.peelFace.push_back(scene.frontFace[q]);
+        acc_.peelIdx.insert(acc_.peelIdx.end(), scene.frontIdx.begin() + 3 * std::ptrdiff_t(q),
+                            scene.frontIdx.begin() + 3 * std::ptrdiff_t(q + 1));
+      }
+      gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[2]);
+      gl.BufferData(GL_ELEMENT_ARRAY_BUFFER,
+                    static_cast<GLsizeiptr>(acc_.peelIdx.size() * sizeof(std::uint32_t)),
+                    acc_.peelIdx.data(), GL_STREAM_DRAW);
+      stats.cullS += seconds(q0, Clock::now());
+      stats.shadowTriangles += acc_.peelFace.size();
       pass(1, 1, false);
       peelJob.emplace(threads > 1, [&] { scatterAll(1, tx, tw, th, y0); });
     }
-    if (mirror) pass(1, 0, true);
+    if (mirror) {
+      const auto q0 = Clock::now();
+      cullJob->join();
+      acc_.mirrorIdx.clear();
+      acc_.mirrorFace.clear();
+      for (std::size_t q = 0; q < scene.doubleFace.size(); ++q) {
+        if (!acc_.mirrorKeep[q]) continue;
+        acc_.mirrorFace.push_back(scene.doubleFace[q]);
+        acc_.mirrorIdx.insert(acc_.mirrorIdx.end(), scene.doubleIdx.begin() + 3 * std::ptrdiff_t(q),
+                              scene.doubleIdx.begin() + 3 * std::ptrdiff_t(q + 1));
+      }
+      gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[3]);
+      gl.BufferData(GL_ELEMENT_ARRAY_BUFFER,
+                    static_cast<GLsizeiptr>(acc_.mirrorIdx.size() * sizeof(std::uint32_t)),
+                    acc_.mirrorIdx.data(), GL_STREAM_DRAW);
+      stats.cullS += seconds(q0, Clock::now());
+      stats.mirrorTriangles += acc_.mirrorFace.size();
+      pass(1, 0, true);
+    }
     const auto c0 = Clock::now();
     if (mirror) scatterAll(2, tx, tw, th, y0);
     visibleJob.join();

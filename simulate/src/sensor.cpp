@@ -85,6 +85,7 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
                      "double_bounce",
                      "speckle",
                      "psf",
+                     "shadow",
                      "materials",
                      "ground_height_m",
                      "ground_tolerance_m",
@@ -157,6 +158,7 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
   readOptional(j, "double_bounce", s.doubleBounce, context);
   readOptional(j, "speckle", s.speckle, context);
   readOptional(j, "psf", s.psf, context);
+  readOptional(j, "shadow", s.shadow, context);
   if (auto it = j.find("materials"); it != j.end()) {
     if (!it->is_array() || it->empty())
       throw Error(concat(context, ": key 'materials': expected a non-empty list"));
@@ -248,6 +250,7 @@ nlohmann::json SensorConfig::toJson() const {
   j["double_bounce"] = doubleBounce;
   j["speckle"] = speckle;
   j["psf"] = psf;
+  j["shadow"] = shadow;
   j["materials"] = nlohmann::json::array();
   for (const auto& m : materials)
     j["materials"].push_back(

@@ -196,6 +196,18 @@ TEST(Renderer, BoxBuildingLayoverShadowAndDihedral) {
   const SarImage single = renderer().render(scene.mesh, noDouble);
   EXPECT_NEAR(energy(single, single.single), energy(image, image.single), 1e-6);
   EXPECT_EQ(energy(single, single.doubles), 0.0);
+  // The shadow knob skips only the shadow pass: the other layers keep their bits.
+  SensorConfig noShadow = scene.sensor;
+  noShadow.shadow = false;
+  const SarImage unshadowed = renderer().render(scene.mesh, noShadow);
+  EXPECT_EQ(std::memcmp(unshadowed.intensity.data(), image.intensity.data(),
+                        image.intensity.size() * sizeof(float)),
+            0);
+  EXPECT_EQ(std::memcmp(unshadowed.layover.data(), image.layover.data(),
+                        image.layover.size() * sizeof(float)),
+            0);
+  EXPECT_EQ(energy(unshadowed, unshadowed.shadow), 0.0);
+  EXPECT_GT(energy(image, image.shadow), 0.0);
   // Height: the roof's layer reads h, the open ground 0.
   const int mid = image.grid.rows / 2;
   const int roofCol = int(std::lround(scene.column(image, 135 * st - scene.h * ct)));

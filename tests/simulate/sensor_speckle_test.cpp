@@ -28,7 +28,7 @@ TEST(Sensor, ParsesEveryContractKey) {
     "incidence_deg": 42.5, "heading_deg": 190, "look": "left", "band": "C",
     "azimuth_spacing_m": 0.5, "range_spacing_m": 0.75, "range": "ground", "looks": 4,
     "seed": 12345678901, "oversampling": 3, "double_bounce": false, "speckle": true,
-    "psf": true, "materials": [{"k": 0.1, "b": 2, "s": 0.5, "r": 0.05, "dominant": 0.3},
+    "psf": true, "shadow": false, "materials": [{"k": 0.1, "b": 2, "s": 0.5, "r": 0.05, "dominant": 0.3},
                                {"k": 0.01}]})"),
                                      "s.json");
   EXPECT_EQ(s.incidenceDeg, 42.5);
@@ -45,6 +45,7 @@ TEST(Sensor, ParsesEveryContractKey) {
   EXPECT_FALSE(s.doubleBounce);
   EXPECT_TRUE(s.speckle);
   EXPECT_TRUE(s.psf);
+  EXPECT_FALSE(s.shadow);
   ASSERT_EQ(s.materials.size(), 2u);
   EXPECT_EQ(s.materials[0].b, 2);
   EXPECT_EQ(s.materials[0].dominant, 0.3);

@@ -48,9 +48,13 @@ struct RenderStats {
   int tiles = 0;
   double energyOutsideGrid =
       0;  // power (x cell area) in the grid's azimuth lines beyond its range ends
-  double energyUnsampled = 0;  // power (x cell area) of triangles too small to catch a sample
-  double prepareS = 0, countS = 0, uploadS = 0, renderS = 0, readbackS = 0, scatterS = 0, postS = 0,
-         totalS = 0;
+  double energyUnsampled = 0;       // power (x cell area) of triangles too small to catch a sample
+  std::size_t shadowTriangles = 0;  // front faces drawn by the shadow pass (summed over tiles)
+  std::size_t mirrorTriangles = 0;  // mirrored faces drawn by the double-bounce pass (same)
+  // Wall seconds of the render thread per stage (count and scatter also run on worker threads,
+  // overlapped with the GL passes: their columns hold only the time the render thread waited).
+  double prepareS = 0, countS = 0, uploadS = 0, cullS = 0, renderS = 0, readbackS = 0, scatterS = 0,
+         postS = 0, totalS = 0;
   nlohmann::json toJson() const;
 };
 

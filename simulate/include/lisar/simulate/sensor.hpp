@@ -42,6 +42,7 @@ struct SensorConfig {
   bool doubleBounce = true;  // double_bounce with the ground plane (image method)
   bool speckle = true;       // speckle
   bool psf = false;          // psf: sinc impulse response around strong pixels
+  bool shadow = true;        // shadow: the shadow layer (false skips its pass: layer all 0)
   std::vector<SarMaterial> materials{SarMaterial{}};  // materials (face property `material`)
   // Extra keys (documented in docs/notes/issue-7.md):
   std::optional<double> groundHeightM;  // ground_height_m: mirror plane (default: lowest vertex)
