@@ -1,10 +1,18 @@
 // Speed against accuracy: each knob of the chain against a high-accuracy reference of the same
 // scene (DTM 0.5 m, mesh error 0.05 m with walls, oversampling 8, double bounce on, speckle off,
 // all on the reference's radar grid). Prints a table and writes a CSV for bench/plot_tradeoffs.sh.
-//   bench_tradeoffs [--extent M] [--las FILE] [--csv FILE]
+//   bench_tradeoffs [--extent M] [--las FILE] [--csv FILE] [--geometry-extents E1,E2,...|none]
+//                   [--no-knobs]
+// Exact against plane-wave geometry (synthetic city only): for each extent in --geometry-extents
+// (default 100,200) and each airborne straight track (45 deg incidence at 1, 3 and 10 km height,
+// and 30 / 60 deg at 3 km), the same high-accuracy chain with acquisition.geometry "exact" is the
+// reference and "plane_wave" the setting, on the exact run's grid; written to the CSV with knob
+// "plane_wave(E m)" and value "H km/theta", plus the predicted wavefront error d^2/2R (range
+// pixels, d the half-diagonal) in a second CSV (same path, suffix _geometry.csv).
 // Errors: RMSE of beta0 in dB over pixels lit in both, IoU of the layover and shadow masks
 // (share > 0.5), relative energy difference, and the mean distance (pixels) from each dihedral
 // pixel (double bounce > 5% of the reference's maximum) to the reference's nearest one.
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,10 +22,12 @@
 #include <string>
 #include <vector>
 
+#include "lisar/core/crs.hpp"
 #include "lisar/core/json_options.hpp"
 #include "lisar/core/progress.hpp"
 #include "lisar/core/raster.hpp"
 #include "lisar/pipeline/pipeline.hpp"
+#include "lisar/simulate/orbit.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -73,6 +83,7 @@ std::vector<float> distanceTo(const std::vector<char>& mask, int rows, int cols)
 
 struct Errors {
   double rmseDb = 0, layoverIou = 1, shadowIou = 1, energy = 0, dihedralPx = 0;
+  std::size_t dihedralRef = 0, dihedralV = 0;  // dihedral pixels of the reference, the setting
 };
 
 Errors compare(const Layers& ref, const Layers& v) {
@@ -103,6 +114,8 @@ Errors compare(const Layers& ref, const Layers& v) {
   for (std::size_t i = 0; i < vMask.size(); ++i)
     if (vMask[i]) total += std::min(dist[i], 50.0f), ++count;
   e.dihedralPx = count ? total / count : (maxDouble > 0 ? NAN : 0);
+  e.dihedralV = count;
+  for (char m : refMask) e.dihedralRef += m;
   return e;
 }
 
@@ -116,6 +129,31 @@ struct Setting {
   std::string knob, value;
   json patch;  // merged over the base scene
 };
+
+// A straight airborne track (state vectors in ECEF, 200 m/s, +-60 s) whose zero-Doppler point for
+// `target` (map coordinates of `crs`) sees it at `incidenceDeg` from `height` above it, flying along
+// true heading psiDeg, right-looking: built in the target's ENU frame.
+json straightTrack(const lisar::Crs& crs, const std::array<double, 3>& target, double incidenceDeg,
+                   double psiDeg, double height) {
+  const double deg = M_PI / 180.0;
+  const auto ll = crs.geodeticFromNative(target[0], target[1]);
+  const lisar::LocalFrame enu(ll[0], ll[1], target[2]);
+  const double psi = psiDeg * deg, d = height * std::tan(incidenceDeg * deg);
+  const std::array<double, 3> f{std::sin(psi), std::cos(psi), 0}, l{std::cos(psi), -std::sin(psi), 0};
+  auto ecefAt = [&](double s) {
+    const auto g = enu.geodeticFromEnu(-d * l[0] + s * f[0], -d * l[1] + s * f[1], height);
+    return lisar::LocalFrame::ecefFromGeodetic(g[0], g[1], g[2]);
+  };
+  const double speed = 200.0, span = 60.0;
+  json vectors = json::array();
+  for (double t : {-span, span}) {
+    const auto a = ecefAt(speed * t), b = ecefAt(speed * (t + 1e-3));
+    vectors.push_back({{"time", t},
+                       {"position", a},
+                       {"velocity", {(b[0] - a[0]) / 1e-3, (b[1] - a[1]) / 1e-3, (b[2] - a[2]) / 1e-3}}});
+  }
+  return {{"epoch", "2026-12-12T10:00:00Z"}, {"state_vectors", vectors}};
+}
 
 void merge(json& into, const json& patch) {
   for (const auto& [k, v] : patch.items()) {
@@ -131,11 +169,31 @@ void merge(json& into, const json& patch) {
 int main(int argc, char** argv) {
   double extent = 200;
   std::string las, csvPath = "tradeoffs.csv";
-  for (int i = 1; i + 1 < argc; i += 2) {
+  std::vector<double> geometryExtents = {100, 200};
+  bool knobs = true;
+  for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
+    if (a == "--no-knobs") {  // only the geometry curve (the reference still runs once)
+      knobs = false;
+      --i;
+      continue;
+    }
+    if (i + 1 >= argc) {
+      std::fprintf(stderr, "option %s needs a value\n", a.c_str());
+      return 2;
+    }
     if (a == "--extent") extent = std::stod(argv[i + 1]);
     else if (a == "--las") las = argv[i + 1];
     else if (a == "--csv") csvPath = argv[i + 1];
+    else if (a == "--geometry-extents") {
+      geometryExtents.clear();
+      const std::string list = argv[i + 1];
+      for (std::size_t p = 0; list != "none" && p < list.size();) {
+        const std::size_t q = std::min(list.find(',', p), list.size());
+        geometryExtents.push_back(std::stod(list.substr(p, q - p)));
+        p = q + 1;
+      }
+    }
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -176,6 +234,7 @@ int main(int argc, char** argv) {
   }();
 
   std::vector<Setting> settings;
+  if (knobs) {
   for (double r : {0.5, 1.0, 2.0, 4.0})
     settings.push_back({"dtm_resolution_m", concat_value(r), {{"dtm", {{"resolution", r}}}}});
   for (bool walls : {true, false})
@@ -191,6 +250,7 @@ int main(int argc, char** argv) {
                         {{"sensor", {{"speckle", true}, {"looks", looks}}}}});
   for (bool psf : {false, true})
     settings.push_back({"psf", psf ? "on" : "off", {{"sensor", {{"psf", psf}}}}});
+  }
 
   std::ofstream csv(csvPath);
   csv << "scene,knob,value,seconds,rmse_db,layover_iou,shadow_iou,energy_rel,dihedral_px\n";
@@ -211,5 +271,63 @@ int main(int argc, char** argv) {
         << e.layoverIou << "," << e.shadowIou << "," << e.energy << "," << e.dihedralPx << "\n";
   }
   std::printf("(time_s: the whole chain, stages not redone counted at their last time)\n");
+  if (!las.empty() || geometryExtents.empty()) return 0;
+
+  // Exact against plane-wave geometry: the exact run is the reference of its own grid.
+  const std::string geoPath =
+      (fs::path(csvPath).parent_path() / (fs::path(csvPath).stem().string() + "_geometry.csv")).string();
+  std::ofstream geo(geoPath);
+  geo << "extent_m,height_m,incidence_deg,slant_range_m,predicted_px,exact_s,plane_wave_s,"
+         "simulate_exact_s,simulate_plane_wave_s,rmse_db,layover_iou,shadow_iou,energy_rel,"
+         "dihedral_px,dihedral_pixels_exact,dihedral_pixels_plane_wave\n";
+  std::printf("\n%-8s %-7s %-5s %8s %8s %8s %8s %8s %8s %8s %9s %9s %8s\n", "extent", "H_m",
+              "theta", "R_m", "pred_px", "sim_ex_s", "sim_pw_s", "rmse_dB", "lay_IoU", "shd_IoU",
+              "energy", "dihed_px", "dihed_n");
+  const lisar::Crs utm = lisar::Crs::fromEpsg(32632);
+  struct Track { double height, incidence; };
+  const std::vector<Track> tracks = {{1000, 45}, {3000, 45}, {10000, 45}, {3000, 30}, {3000, 60}};
+  for (double e : geometryExtents) {
+    json scene = base;
+    scene["sensor"].erase("rows");
+    scene["sensor"].erase("cols");
+    scene["sensor"].erase("azimuth0_m");
+    scene["sensor"].erase("range0_m");
+    scene["synthetic"]["extent"] = e;
+    scene["output"] = (work / ("geometry_" + concat_value(e))).string();
+    // The synthetic city's south-west corner and base elevation (SynthOptions defaults).
+    const std::array<double, 3> centre{513000 + 0.5 * e, 5403000 + 0.5 * e, 250};
+    const double halfDiagonal = 0.5 * std::sqrt(2.0) * e;
+    for (const Track& t : tracks) {
+      json exact = scene;
+      exact["acquisition"] = {{"geometry", "exact"},
+                              {"orbit", straightTrack(utm, centre, t.incidence, 0.0, t.height)}};
+      const auto [exactTime, exactStages] = run(exact);
+      const double simExact = exactStages.at("simulate");
+      const fs::path sar = fs::path(exact["output"].get<std::string>()) / "sar";
+      const Layers reference = readLayers(sar);
+      const json m = lisar::readJsonFile((sar / "metadata.json").string());
+      json plane = exact;
+      plane["acquisition"]["geometry"] = "plane_wave";
+      for (const char* k : {"rows", "cols", "azimuth0_m", "range0_m"}) plane["sensor"][k] = m["grid"][k];
+      const auto [planeTime, planeStages] = run(plane);
+      const double simPlane = planeStages.at("simulate");
+      const Errors err = compare(reference, readLayers(sar));
+      const double range = t.height / std::cos(t.incidence * M_PI / 180.0);
+      const double predicted =
+          lisar::planeWaveRangeError(halfDiagonal, range) / base["sensor"]["range_spacing_m"].get<double>();
+      std::printf("%-8g %-7g %-5g %8.0f %8.3f %8.2f %8.2f %8.3f %8.3f %8.3f %9.4f %9.3f %8zu\n", e,
+                  t.height, t.incidence, range, predicted, simExact, simPlane, err.rmseDb,
+                  err.layoverIou, err.shadowIou, err.energy, err.dihedralPx, err.dihedralRef);
+      geo << e << "," << t.height << "," << t.incidence << "," << range << "," << predicted << ","
+          << exactTime << "," << planeTime << "," << simExact << "," << simPlane << "," << err.rmseDb
+          << "," << err.layoverIou << "," << err.shadowIou << "," << err.energy << ","
+          << err.dihedralPx << "," << err.dihedralRef << "," << err.dihedralV << "\n";
+      csv << sceneName << ",plane_wave(" << e << " m)," << t.height / 1000 << "km/" << t.incidence
+          << "," << planeTime << "," << err.rmseDb << "," << err.layoverIou << "," << err.shadowIou
+          << "," << err.energy << "," << err.dihedralPx << "\n";
+    }
+  }
+  std::printf("(sim_*_s: the simulate stage alone, exact including the vertex warp; pred_px: "
+              "d^2/2R over the range spacing)\nwrote %s\n", geoPath.c_str());
   return 0;
 }

@@ -24,5 +24,26 @@ set key outside right
 set grid
 plot ${plot%, }
 GP
-rm -rf "$tmp"
 echo "wrote $out/tradeoffs_${scene}.png"
+# Exact against plane-wave geometry: RMSE against the predicted wavefront error d^2/2R.
+geo="${csv%.csv}_geometry.csv"
+if [[ -f "$geo" ]]; then
+  plot=""
+  for extent in $(awk -F, 'NR>1{print $1}' "$geo" | awk '!seen[$0]++'); do
+    awk -F, -v e="$extent" 'NR>1 && $1==e {print $5, $10, $2/1000 "km/" $3}' "$geo" | sort -g > "$tmp/geo_$extent.dat"
+    plot+="'$tmp/geo_$extent.dat' using 1:2 with points pt 7 title '${extent} m scene', '$tmp/geo_$extent.dat' using 1:2:3 with labels offset 0.8,0.6 font ',7' notitle, "
+  done
+  gnuplot <<GP
+set terminal png size 900,560 noenhanced
+set output '$out/tradeoffs_geometry.png'
+set title 'lisar: plane wave against exact geometry (synthetic city, airborne tracks)'
+set xlabel 'predicted plane-wave error d^2/2R (range pixels)'
+set ylabel 'RMSE of beta0 (dB)'
+set logscale x
+set key top left
+set grid
+plot ${plot%, }
+GP
+  echo "wrote $out/tradeoffs_geometry.png"
+fi
+rm -rf "$tmp"

@@ -126,6 +126,41 @@ TEST(Acquisition, AirborneTrackNeedsExactGeometryAndTheWarpReproducesExactRanges
   EXPECT_GT(std::abs(unwarped - exactDelta), 0.05);
 }
 
+TEST(Acquisition, PresetsKeepThePlaneWaveOnlyWhereItIsAccurateEnough) {
+  test::TempDir dir;
+  const auto cloud = writeSquareCloud(dir);
+  // R = 18 km: d^2/2R = 84.85^2 / 36000 = 0.2 m, 0.4 of the default 0.5 m range pixel.
+  const Track track = straightTrack(45.0, 90.0, 18000 * std::cos(45 * kDeg));
+  for (const std::string quality : {"fast", "balanced", "accurate"}) {
+    json scene = sceneWith({{"orbit", track.orbit}});
+    scene["quality"] = quality;
+    applyQualityPreset(scene, json{{"acquisition", {{"orbit", track.orbit}}}});
+    Acquisition a = parseAcquisition(scene["acquisition"], scene["sensor"]);
+    resolveAcquisition(a, cloud, scene);
+    EXPECT_NEAR(a.planeWaveErrorM, 0.2, 0.005) << quality;
+    // Limits 0.5 / 0.1 / 0.05 range pixel: only fast keeps the plane wave.
+    EXPECT_EQ(a.exact, quality != "fast") << quality << ": " << a.geometryNote;
+    EXPECT_EQ(a.geometryNote.find(quality == "fast" ? "plane wave" : "exact range-Doppler"), 0u)
+        << a.geometryNote;
+  }
+}
+
+TEST(Acquisition, TheTargetModeCanOverrideTheGeometryDecision) {
+  test::TempDir dir;
+  const auto cloud = writeSquareCloud(dir);
+  const Track track = straightTrack(45.0, 90.0, 3000.0);
+  const json scene = sceneWith({{"orbit", track.orbit}});
+  Acquisition a = parseAcquisition(scene["acquisition"], scene["sensor"]);
+  resolveAcquisition(a, cloud, scene);
+  ASSERT_TRUE(a.exact);
+  EXPECT_NEAR(a.halfWidthM, 0.5 * std::hypot(120.0, 120.0), 1e-6);
+  EXPECT_NEAR(a.heightRangeM, 0.0, 1e-6);
+  chooseGeometry(a, false, "chosen by the target");
+  EXPECT_FALSE(a.exact);
+  EXPECT_EQ(a.geometryNote.find("plane wave: incidence"), 0u) << a.geometryNote;
+  EXPECT_NE(a.geometryNote.find("; chosen by the target"), std::string::npos) << a.geometryNote;
+}
+
 TEST(Acquisition, PassDirectionGivesTheSunSynchronousHeading) {
   test::TempDir dir;
   const auto cloud = writeSquareCloud(dir);

@@ -38,6 +38,14 @@ PlaneWaveGrid planeWave(const Acquisition& a) {
 }
 
 double dot(const Vec3d& a, const Vec3d& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+// "exact range-Doppler geometry: incidence ..., R = ... m; plane-wave error d^2/2R = ... m"
+std::string orbitNote(const Acquisition& a) {
+  return concat(a.exact ? "exact range-Doppler geometry" : "plane wave", ": incidence ",
+                a.incidenceDeg, " deg, heading ", a.headingDeg, " deg, ",
+                a.rightLooking ? "right" : "left", "-looking, R = ", a.centreRange,
+                " m; plane-wave error d^2/2R = ", a.planeWaveErrorM, " m");
+}
 }  // namespace
 
 json defaultAcquisition() {
@@ -102,11 +110,13 @@ void resolveAcquisition(Acquisition& a, const fs::path& cloudPath, const json& s
   const PointCloud cloud = readPointCloud(cloudPath, read);
   if (cloud.empty()) return;
   const auto [minX, minY, maxX, maxY] = xyBounds(cloud);
-  double sumZ = 0;
-  for (double z : cloud.z) sumZ += z;
+  double sumZ = 0, minZ = INFINITY, maxZ = -INFINITY;
+  for (double z : cloud.z) sumZ += z, minZ = std::min(minZ, z), maxZ = std::max(maxZ, z);
   const double hf = cloud.crs.horizontalToMetre(), vf = cloud.crs.verticalToMetre();
   a.centre = {0.5 * (minX + maxX) * hf, 0.5 * (minY + maxY) * hf, sumZ / cloud.size() * vf};
   const double halfWidth = 0.5 * std::hypot(maxX - minX, maxY - minY) * hf;
+  a.halfWidthM = halfWidth;
+  a.heightRangeM = (maxZ - minZ) * vf;
   const Crs metric = cloud.crs.withMetreUnits();
   a.crsWkt = metric.wkt();
   if (!a.pass.empty() && !a.orbit) {
@@ -154,11 +164,14 @@ void resolveAcquisition(Acquisition& a, const fs::path& cloudPath, const json& s
   const double limit = a.maxPlaneWaveErrorPx * a.rangeSpacingM;
   a.exact = a.mode == "exact" || (a.mode == "auto" && a.planeWaveErrorM > limit);
   a.geometryNote = concat(
-      a.exact ? "exact range-Doppler geometry" : "plane wave", ": incidence ", a.incidenceDeg,
-      " deg, heading ", a.headingDeg, " deg, ", a.rightLooking ? "right" : "left",
-      "-looking, R = ", c0.slantRange, " m; plane-wave error d^2/2R = ", a.planeWaveErrorM,
-      " m against a limit of ", limit, " m (", a.maxPlaneWaveErrorPx, " range pixel)",
+      orbitNote(a), " against a limit of ", limit, " m (", a.maxPlaneWaveErrorPx, " range pixel)",
       a.mode == "auto" ? "" : concat(", geometry forced to ", a.mode));
+}
+
+void chooseGeometry(Acquisition& a, bool exact, const std::string& why) {
+  if (!a.orbit || a.mode != "auto") return;
+  a.exact = exact;
+  a.geometryNote = concat(orbitNote(a), "; ", why);
 }
 
 void applyAcquisition(const Acquisition& a, json& sensor) {

@@ -89,8 +89,19 @@ bool userSet(const json& user, const std::string& section, const std::string& ke
 }  // namespace
 
 std::vector<std::string> applyQualityPreset(json& scene, const json& user) {
-  const std::string quality = scene["quality"];
   std::vector<std::string> log;
+  if (scene["quality"].is_object()) {
+    const json& q = scene["quality"];
+    rejectUnknownKeys(q, {"target_error_db"}, "quality");
+    if (!q.contains("target_error_db") || !q["target_error_db"].is_number() ||
+        !(q["target_error_db"].get<double>() > 0))
+      throw Error("quality.target_error_db: a positive number of dB is needed");
+    log.push_back(concat("target_error_db ", q["target_error_db"].get<double>(),
+                         ": knobs chosen once the cloud is read (see quality.json)"));
+    return log;
+  }
+  if (!scene["quality"].is_string()) throw Error("quality: expected a preset name or an object");
+  const std::string quality = scene["quality"];
   if (quality.empty()) return log;
   int level;
   if (quality == "fast") level = 0;
@@ -133,6 +144,261 @@ std::vector<std::string> applyQualityPreset(json& scene, const json& user) {
   return log;
 }
 
+// ---------------------------------------------------------------------------------------------
+// Target-error mode. Measured contributions to the RMSE of beta0 (dB) against the high-accuracy
+// reference (mesh error 0.05 m with walls, oversampling 8, double bounce on, DTM 0.5 m, 1 m
+// pixels, X band, 35 deg), one knob changed at a time: bench_tradeoffs --extent 150 (synthetic
+// city) and bench_tradeoffs --las autzen_trim.las, docs/TRADEOFFS.md; each entry is the larger of
+// the two scenes. The plane-wave row comes from the same bench's geometry curve (exact against
+// plane wave, airborne tracks, synthetic city 100 and 200 m). Contributions combine as a root sum
+// square (independent errors).
+namespace {
+struct Point {
+  double x, db;
+};
+// Mesh error as the slant-range shift of a height error, max_error * cos(theta) / pixel
+// (0.05 / 0.1 / 0.25 / 0.5 / 1 / 2 m at 35 deg, 1 m pixels), walls on.
+constexpr Point kMeshShift[] = {{0.041, 0.0}, {0.082, 0.67}, {0.205, 1.22},
+                                {0.41, 1.48}, {0.82, 1.94},  {1.64, 2.59}};
+constexpr double kNoWallsDb = 2.75;  // without vertical walls, even at 0.05 m (synthetic: 2.746)
+constexpr Point kOversampling[] = {{1, 1.744}, {2, 0.72}, {4, 0.52}, {8, 0.0}};
+constexpr double kNoDoubleBounceDb = 0.38;  // synthetic 0.362, autzen 0.382
+constexpr double kNoPsfDb = 0.77;           // synthetic 0.392, autzen 0.765
+constexpr Point kDtmCellPx[] = {{0.5, 0.0}, {1, 0.098}, {2, 0.107}, {4, 0.112}};
+// Plane wave against exact, by the predicted wavefront error d^2/2R in range pixels
+// (bench_tradeoffs geometry curve, 100 and 200 m, 1-10 km tracks at 30-60 deg: the upper envelope
+// of the measured points; 0 dB at 0.01 px is an assumed anchor, below every measured point).
+constexpr Point kPlaneWavePx[] = {{0.01, 0.0},  {0.177, 0.48}, {0.417, 0.91}, {0.707, 1.04},
+                                  {1.768, 1.38}, {2.357, 1.69}, {2.887, 2.09}, {7.071, 2.87}};
+
+// Piecewise linear in log(x); flat beyond both ends.
+template <std::size_t N>
+double interpolate(const Point (&table)[N], double x) {
+  if (x <= table[0].x) return table[0].db;
+  for (std::size_t i = 1; i < N; ++i)
+    if (x <= table[i].x) {
+      const double t = std::log(x / table[i - 1].x) / std::log(table[i].x / table[i - 1].x);
+      return table[i - 1].db + t * (table[i].db - table[i - 1].db);
+    }
+  return table[N - 1].db;
+}
+
+bool hasWalls(const SceneFacts& f) { return f.tallestM >= f.wallMinHeightM; }
+
+std::string fixed(double v, int digits = 2) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+}  // namespace
+
+double predictErrorDb(const KnobChoice& k, const SceneFacts& f,
+                      std::vector<ErrorContribution>* parts) {
+  std::vector<ErrorContribution> p;
+  p.push_back({"mesh error", interpolate(kMeshShift, k.meshShiftPx),
+               concat("slant shift ", fixed(k.meshShiftPx, 3), " px")});
+  p.push_back({"walls", !k.walls && hasWalls(f) ? kNoWallsDb : 0.0,
+               hasWalls(f) ? (k.walls ? "vertical walls" : "steep facets stand in for walls")
+                           : concat("nothing taller than ", f.wallMinHeightM, " m")});
+  p.push_back({"oversampling", interpolate(kOversampling, k.oversampling),
+               concat(k.oversampling, " samples per pixel and axis")});
+  p.push_back({"double bounce", !k.doubleBounce && hasWalls(f) ? kNoDoubleBounceDb : 0.0,
+               hasWalls(f) ? (k.doubleBounce ? "modelled where smooth ground meets walls"
+                                             : "no mirrored ground pass")
+                           : "no walls to meet the ground"});
+  p.push_back({"impulse response", k.psf ? 0.0 : kNoPsfDb,
+               k.psf ? "around pixels above psf_threshold" : "strong scatterers left unspread"});
+  const double pw = f.orbit && !k.exact ? interpolate(kPlaneWavePx, f.planeWaveErrorPx) : 0.0;
+  p.push_back({"geometry", pw,
+               !f.orbit ? "plane wave: the sensor is given by its angles"
+                        : k.exact ? "exact range-Doppler"
+                                  : concat("plane wave, d^2/2R = ", fixed(f.planeWaveErrorPx, 3),
+                                           " range px")});
+  p.push_back({"DTM cell", interpolate(kDtmCellPx, k.dtmCellPx),
+               concat(fixed(k.dtmCellPx, 2), " x the pixel")});
+  double sq = 0;
+  for (const auto& c : p) sq += c.db * c.db;
+  if (parts) *parts = p;
+  return std::sqrt(sq);
+}
+
+double relativeCost(const KnobChoice& k, const SceneFacts& f) {
+  // Rough shares of the reference chain's time (bench_tradeoffs, bench_render, bench_mesh): the
+  // sensor view grows with k^2 samples, the TIN's triangles about as 1 / max_error, the mirrored
+  // pass adds a second render, the exact vertex warp (one zero-Doppler solve per vertex) took
+  // 1.7-6 s more than the plane wave on 100-200 m, about one reference chain.
+  double cost = 0.2 * std::min(1.0, 0.041 / std::max(k.meshShiftPx, 1e-3));
+  cost += k.walls && hasWalls(f) ? 0.01 : 0.0;
+  cost += 0.01 * k.oversampling * k.oversampling * (k.doubleBounce && hasWalls(f) ? 1.3 : 1.0);
+  cost += k.psf ? 0.03 : 0.0;
+  cost += f.orbit && k.exact ? 1.0 : 0.0;  // measured: the warp costs about one reference chain
+  cost += 0.02 / (k.dtmCellPx * k.dtmCellPx);
+  return cost;
+}
+
+namespace {
+// The settings of each knob, cheapest first; a knob the user set has only the user's value.
+struct KnobOptions {
+  std::vector<double> mesh{1.64, 0.82, 0.41, 0.205, 0.082, 0.041};
+  std::vector<int> walls{0, 1}, oversampling{1, 2, 4, 8}, doubleBounce{0, 1}, psf{0, 1}, exact{0, 1};
+  std::vector<double> dtm{2.0, 1.0, 0.5};
+};
+
+KnobOptions optionsFor(const SceneFacts& f, const json& user) {
+  KnobOptions o;
+  const double cosT = std::cos(f.incidenceDeg * M_PI / 180.0);
+  if (userSet(user, "mesh", "max_error"))
+    o.mesh = {user["mesh"]["max_error"].get<double>() * cosT / f.pixelM};
+  if (userSet(user, "mesh", "walls")) o.walls = {user["mesh"]["walls"].get<bool>()};
+  if (userSet(user, "sensor", "oversampling"))
+    o.oversampling = {user["sensor"]["oversampling"].get<int>()};
+  if (userSet(user, "sensor", "double_bounce"))
+    o.doubleBounce = {user["sensor"]["double_bounce"].get<bool>()};
+  if (userSet(user, "sensor", "psf")) o.psf = {user["sensor"]["psf"].get<bool>()};
+  if (userSet(user, "acquisition", "geometry") && user["acquisition"]["geometry"] != "auto")
+    o.exact = {user["acquisition"]["geometry"] == "exact"};
+  if (!f.orbit) o.exact = {0};  // no state vectors: the plane wave is the only geometry
+  if (userSet(user, "dtm", "resolution"))
+    o.dtm = {user["dtm"]["resolution"].get<double>() / f.pixelM};
+  if (!hasWalls(f)) {  // nothing for walls or a dihedral to model: the cheapest setting
+    o.walls = {o.walls.back()};
+    if (!userSet(user, "sensor", "double_bounce")) o.doubleBounce = {0};
+  }
+  return o;
+}
+}  // namespace
+
+TargetPlan planForTargetError(double targetDb, const SceneFacts& f, const json& user) {
+  const KnobOptions o = optionsFor(f, user);
+  std::size_t at[7] = {0, 0, 0, 0, 0, 0, 0};
+  const std::size_t sizes[7] = {o.mesh.size(), o.walls.size(), o.oversampling.size(),
+                                o.doubleBounce.size(), o.psf.size(), o.exact.size(),
+                                o.dtm.size()};
+  auto choiceAt = [&](const std::size_t (&i)[7]) {
+    KnobChoice k;
+    k.meshShiftPx = o.mesh[i[0]];
+    k.walls = o.walls[i[1]];
+    k.oversampling = o.oversampling[i[2]];
+    k.doubleBounce = o.doubleBounce[i[3]];
+    k.psf = o.psf[i[4]];
+    k.exact = o.exact[i[5]];
+    k.dtmCellPx = o.dtm[i[6]];
+    return k;
+  };
+  TargetPlan plan;
+  plan.targetDb = targetDb;
+  for (;;) {
+    const KnobChoice current = choiceAt(at);
+    const double err = predictErrorDb(current, f);
+    if (err <= targetDb) break;
+    // The upgrade removing the most squared error per unit of cost (first knob on a tie).
+    int best = -1;
+    double bestGain = 0;
+    const double cost = relativeCost(current, f);
+    for (int knob = 0; knob < 7; ++knob) {
+      if (at[knob] + 1 >= sizes[knob]) continue;
+      std::size_t next[7];
+      std::copy(std::begin(at), std::end(at), next);
+      ++next[knob];
+      const KnobChoice k = choiceAt(next);
+      const double e = predictErrorDb(k, f);
+      const double gain = (err * err - e * e) / std::max(relativeCost(k, f) - cost, 1e-6);
+      if (gain > bestGain) bestGain = gain, best = knob;
+    }
+    if (best < 0) break;  // nothing left that helps
+    ++at[best];
+  }
+  plan.choice = choiceAt(at);
+  plan.predictedDb = predictErrorDb(plan.choice, f, &plan.parts);
+  plan.cost = relativeCost(plan.choice, f);
+  plan.reachable = plan.predictedDb <= targetDb;
+  return plan;
+}
+
+std::vector<std::string> applyTargetPlan(const TargetPlan& plan, const SceneFacts& f, json& scene,
+                                         const json& user) {
+  std::vector<std::string> log;
+  const KnobChoice& k = plan.choice;
+  const double cosT = std::cos(f.incidenceDeg * M_PI / 180.0);
+  auto part = [&](const std::string& knob) {
+    for (const auto& p : plan.parts)
+      if (p.knob == knob) return concat(fixed(p.db), " dB (", p.why, ")");
+    return std::string();
+  };
+  auto set = [&](const std::string& section, const std::string& key, const json& value,
+                 const std::string& what) {
+    if (userSet(user, section, key)) {
+      log.push_back(concat(section, ".", key, " = ", scene[section][key].dump(),
+                           ": set by the scene; ", what));
+      return;
+    }
+    scene[section][key] = value;
+    log.push_back(concat(section, ".", key, " = ", value.dump(), ": ", what));
+  };
+  log.push_back(concat("target ", fixed(plan.targetDb), " dB: predicted ", fixed(plan.predictedDb),
+                       " dB, root sum square of the measured contributions (bench_tradeoffs)",
+                       plan.reachable ? "" : "; NOT reachable: the most accurate settings left"));
+  set("mesh", "max_error", std::round(k.meshShiftPx * f.pixelM / cosT * 1000) / 1000,
+      concat("modelled, ", part("mesh error")));
+  if (hasWalls(f))
+    set("mesh", "walls", k.walls,
+        concat(k.walls ? "modelled, " : "skipped, ", part("walls")));
+  else
+    log.push_back(concat("mesh.walls: not needed, ", part("walls")));
+  set("sensor", "oversampling", k.oversampling, concat("modelled, ", part("oversampling")));
+  if (hasWalls(f))
+    set("sensor", "double_bounce", k.doubleBounce,
+        concat(k.doubleBounce ? "modelled where the roughness at the band is smooth and walls "
+                                "exist (decided after the roughness stage), "
+                              : "skipped, ",
+               part("double bounce")));
+  else
+    set("sensor", "double_bounce", false, concat("skipped, ", part("double bounce")));
+  set("sensor", "psf", k.psf, concat(k.psf ? "modelled, " : "skipped, ", part("impulse response")));
+  if (f.orbit)
+    log.push_back(concat("acquisition geometry: ", k.exact ? "exact" : "plane wave", ", ",
+                         part("geometry")));
+  else
+    log.push_back(concat("acquisition geometry: ", part("geometry")));
+  set("dtm", "resolution", std::round(k.dtmCellPx * f.pixelM * 1000) / 1000,
+      concat("modelled, ", part("DTM cell")));
+  log.push_back(concat("not chosen by the target: mesh.resolution (DSM cell, not measured) = ",
+                       scene["mesh"]["resolution"].dump(), ", looks and speckle (the user's)"));
+  return log;
+}
+
+double wallArea(const TriangleMesh& mesh) {
+  double area = 0;
+  for (const auto& f : mesh.faces) {
+    const auto& a = mesh.vertices[f[0]];
+    const auto& b = mesh.vertices[f[1]];
+    const auto& c = mesh.vertices[f[2]];
+    const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    const double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    const double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                         u[0] * v[1] - u[1] * v[0]};
+    const double twice = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (twice > 0 && std::abs(n[2]) < 0.05 * twice) area += 0.5 * twice;
+  }
+  return area;
+}
+
+bool doubleBounceNeeded(const fs::path& classRaster, const TriangleMesh& mesh,
+                        double minSmoothShare, std::string* why) {
+  std::string smoothWhy;
+  const bool smooth = smoothGroundForDoubleBounce(classRaster, minSmoothShare, &smoothWhy);
+  const double walls = wallArea(mesh);
+  const bool on = smooth && walls >= 1.0;
+  if (why) {
+    const std::string wallText = concat(std::round(walls), " m^2 of walls in the mesh");
+    *why = smooth ? (on ? concat(smoothWhy, "; ", wallText)
+                        : concat("double bounce off: no walls for the smooth ground to meet (",
+                                 wallText, ")"))
+                  : smoothWhy;
+  }
+  return on;
+}
+
 bool smoothGroundForDoubleBounce(const fs::path& classRaster, double minSmoothShare,
                                  std::string* why) {
   const RasterF classes = readRasterF(classRaster);
@@ -167,7 +433,11 @@ void mergeStrict(json& base, const json& user, const std::string& path) {
       throw Error(concat("unknown key '", where, "'"));
     }
     json& slot = base[key];
-    if (slot.is_object() && where != "sensor") {
+    if (where == "quality") {  // a preset name or {"target_error_db": X}
+      if (!value.is_string() && !value.is_object())
+        throw Error("key 'quality': expected a preset name or an object");
+      slot = value;
+    } else if (slot.is_object() && where != "sensor") {
       mergeStrict(slot, value, where);
     } else if (slot.is_object()) {
       for (const auto& [k, v] : value.items()) slot[k] = v;
@@ -403,12 +673,12 @@ class MeshStage final : public Stage {
   }
 };
 
-SensorConfig sceneSensor(const Context& c) {
+SensorConfig sceneSensor(const Context& c, const TriangleMesh& mesh, std::string* doubleBounceWhy) {
   json sensor = c.scene["sensor"];
   applyAcquisition(c.acquisition, sensor);
   if (c.decideDoubleBounce)
-    sensor["double_bounce"] = smoothGroundForDoubleBounce(
-        c.out / "roughness" / ("class_" + c.band + ".tif"), 0.01, nullptr);
+    sensor["double_bounce"] = doubleBounceNeeded(
+        c.out / "roughness" / ("class_" + c.band + ".tif"), mesh, 0.01, doubleBounceWhy);
   if (!sensor.contains("materials")) {
     const json materials = readJsonFile((c.out / "roughness" / "materials.json").string());
     sensor["materials"] = materials.at("materials");
@@ -432,24 +702,36 @@ class SimulateStage final : public Stage {
   json options(const Context& c) const override {
     json sensor = c.scene["sensor"];
     applyAcquisition(c.acquisition, sensor);
-    return {{"sensor", sensor}, {"decide_double_bounce", c.decideDoubleBounce}};
+    // The geometry (plane wave or exact, and why) is part of the signature: switching
+    // acquisition.geometry alone redoes the image.
+    return {{"sensor", sensor},
+            {"decide_double_bounce", c.decideDoubleBounce},
+            {"geometry", c.acquisition.geometryNote}};
   }
   std::string run(Context& c) override {
     const TriangleMesh mesh = readPly(c.out / "mesh" / "city.ply");
-    const SensorConfig sensor = sceneSensor(c);
+    std::string doubleBounce;
+    const SensorConfig sensor = sceneSensor(c, mesh, &doubleBounce);
     auto renderer = makeGlSarRenderer();
     RenderStats stats;
     const TriangleMesh warped = warpForExactGeometry(c.acquisition, mesh);
     const SarImage image = simulate(warped, sensor, *renderer, &stats);
     writeSimulationOutputs(c.out / "sar", image, sensor, stats);
-    std::string doubleBounce;
-    if (c.decideDoubleBounce)
-      smoothGroundForDoubleBounce(c.out / "roughness" / ("class_" + c.band + ".tif"), 0.01,
-                                  &doubleBounce);
-    else
+    if (!c.decideDoubleBounce)
       doubleBounce = sensor.doubleBounce ? "double bounce on" : "double bounce off";
+    std::string psf = "no impulse response";
+    if (sensor.psf) {
+      // The impulse response spreads only pixels above psf_threshold (noise-free single + double).
+      std::size_t strong = 0;
+      for (std::size_t i = 0; i < image.single.size(); ++i)
+        strong += image.single[i] + image.doubles[i] > sensor.psfThreshold;
+      psf = strong ? concat("impulse response around ", strong, " pixels above psf_threshold ",
+                            sensor.psfThreshold)
+                   : concat("impulse response: no pixel above psf_threshold ",
+                            sensor.psfThreshold, ", nothing spread");
+    }
     return concat(image.grid.rows, " x ", image.grid.cols, " pixels, ", stats.triangles,
-                  " triangles, ", c.acquisition.geometryNote, "; ", doubleBounce);
+                  " triangles, ", c.acquisition.geometryNote, "; ", doubleBounce, "; ", psf);
   }
 };
 
@@ -472,6 +754,54 @@ class ProductsStage final : public Stage {
                          opt<double>(c.scene["products"], "geocode_resolution_m"));
   }
 };
+
+// The target-error mode, once the cloud (its extent and heights) and the geometry are known:
+// chooses the knobs, logs each decision and writes OUTPUT/quality.json.
+void applyTargetMode(Context& c, const json& userScene) {
+  const json& sensor = c.scene["sensor"];
+  SceneFacts f;
+  f.pixelM = std::min(sensor.value("azimuth_spacing_m", 1.0), sensor.value("range_spacing_m", 1.0));
+  f.incidenceDeg = c.acquisition.incidenceDeg;
+  f.wavelengthM = parseSensor(sensor, "sensor").wavelengthM;
+  f.tallestM = c.acquisition.heightRangeM;
+  f.wallMinHeightM = c.scene["mesh"]["wall_min_height"].get<double>();
+  f.orbit = c.acquisition.orbit.has_value();
+  f.planeWaveErrorPx = c.acquisition.planeWaveErrorM / c.acquisition.rangeSpacingM;
+  const double target = c.scene["quality"]["target_error_db"].get<double>();
+  const TargetPlan plan = planForTargetError(target, f, userScene);
+  const std::vector<std::string> log = applyTargetPlan(plan, f, c.scene, userScene);
+  for (const std::string& line : log)
+    std::fprintf(stderr, "lisar run: quality target %g dB: %s\n", target, line.c_str());
+  if (f.orbit) {
+    KnobChoice planeWave = plan.choice;
+    planeWave.exact = false;
+    chooseGeometry(c.acquisition, plan.choice.exact,
+                   concat("chosen by quality.target_error_db (with the plane wave the prediction "
+                          "is ", std::round(100 * predictErrorDb(planeWave, f)) / 100, " dB)"));
+  }
+  c.decideDoubleBounce = plan.choice.doubleBounce && !userSet(userScene, "sensor", "double_bounce");
+  json parts = json::array();
+  for (const auto& p : plan.parts) parts.push_back({{"knob", p.knob}, {"db", p.db}, {"why", p.why}});
+  const json doc = {
+      {"target_error_db", target},
+      {"predicted_error_db", plan.predictedDb},
+      {"reachable", plan.reachable},
+      {"relative_cost", plan.cost},
+      {"contributions", parts},
+      {"scene", {{"pixel_m", f.pixelM}, {"incidence_deg", f.incidenceDeg},
+                 {"wavelength_m", f.wavelengthM}, {"height_range_m", f.tallestM},
+                 {"orbit", f.orbit}, {"plane_wave_error_px", f.planeWaveErrorPx}}},
+      {"chosen", {{"mesh.max_error", c.scene["mesh"]["max_error"]},
+                  {"mesh.walls", c.scene["mesh"]["walls"]},
+                  {"sensor.oversampling", c.scene["sensor"]["oversampling"]},
+                  {"sensor.double_bounce", c.scene["sensor"]["double_bounce"]},
+                  {"double_bounce_decided_from_roughness", c.decideDoubleBounce},
+                  {"sensor.psf", c.scene["sensor"]["psf"]},
+                  {"exact_geometry", c.acquisition.exact},
+                  {"dtm.resolution", c.scene["dtm"]["resolution"]}}},
+      {"log", log}};
+  writeFileAtomic(c.out / "quality.json", doc.dump(2) + "\n");
+}
 
 // Signature of a stage run: its options and each input's size and modification time.
 json stamp(const Stage& stage, const Context& c) {
@@ -513,8 +843,11 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   c.scene = defaultScene();
   mergeStrict(c.scene, userScene, "");
   for (const std::string& line : applyQualityPreset(c.scene, userScene))
-    std::fprintf(stderr, "lisar run: quality %s: %s\n", c.scene["quality"].get<std::string>().c_str(),
+    std::fprintf(stderr, "lisar run: quality %s: %s\n",
+                 c.scene["quality"].is_string() ? c.scene["quality"].get<std::string>().c_str()
+                                                : "target",
                  line.c_str());
+  const bool targetMode = c.scene["quality"].is_object();
   c.decideDoubleBounce = c.scene["quality"] == "balanced" && !userSet(userScene, "sensor", "double_bounce");
   c.baseDir = baseDir;
   auto resolve = [&](const std::string& p) {
@@ -546,7 +879,10 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   for (std::size_t i = 0; i < stages.size(); ++i) {
     Stage& stage = *stages[i];
     // The acquisition geometry needs the scene's position: resolve it once the cloud exists.
-    if (std::string(stage.name()) == "ground") resolveAcquisition(c.acquisition, c.cloud, c.scene);
+    if (std::string(stage.name()) == "ground") {
+      resolveAcquisition(c.acquisition, c.cloud, c.scene);
+      if (targetMode) applyTargetMode(c, userScene);
+    }
     StageSummary summary;
     summary.name = stage.name();
     for (const fs::path& p : stage.outputs(c)) summary.outputs.push_back(p.string());

@@ -35,6 +35,8 @@ struct Acquisition {
   double centreTime = 0, centreRange = 0;  // zero-Doppler of the scene centre (orbit only)
   double azimuthPerSecond = 0;             // metres of azimuth coordinate per second (orbit)
   std::array<double, 3> centre{};          // scene centre, mesh frame (metric CRS)
+  double halfWidthM = 0;                   // half the cloud's horizontal diagonal (m)
+  double heightRangeM = 0;                 // max z - min z of the cloud (m)
   std::string crsWkt;                      // the metric CRS of the mesh frame
   std::string geometryNote;
 };
@@ -43,6 +45,9 @@ Acquisition parseAcquisition(const nlohmann::json& acquisition, const nlohmann::
 // Reads the cloud's extent and CRS, derives the geometry, decides plane wave or exact.
 void resolveAcquisition(Acquisition& acquisition, const std::filesystem::path& cloud,
                         const nlohmann::json& scene);
+// Overrides the plane-wave / exact decision (the target-error mode); only with an orbit and
+// geometry "auto". `why` ends the geometry note.
+void chooseGeometry(Acquisition& acquisition, bool exact, const std::string& why);
 // Writes the derived incidence, heading and look side into a sensor object.
 void applyAcquisition(const Acquisition& acquisition, nlohmann::json& sensor);
 // The roughness band whose materials the renderer uses: `band`, or the nearest to wavelength_m.
