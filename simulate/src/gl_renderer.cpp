@@ -221,7 +221,7 @@ void GlSarRenderer::ensureTargets(int width, int height) {
 }
 
 PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, const SarGeometry& g,
-                      const View& view, double cellArea, double rangeSpacing) {
+                      const View& view, double cellArea, double rangeSpacing, int threads) {
   PreparedScene scene;
   const std::size_t nv = mesh.vertices.size(), nf = mesh.faces.size();
   if (!mesh.material.empty() && mesh.material.size() != nf)
@@ -262,77 +262,97 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
   scene.doublePower.assign(nf, 0.f);
   scene.layover.assign(nf, 0);
   scene.isGround.assign(nf, 0);
+  // Per face in parallel (each writes only its own entries; the first error in face order is
+  // the one thrown), then the draw lists in face order.
+  enum : std::uint8_t { kValid = 1, kFacing = 2, kGround = 4, kDouble = 8 };
+  std::vector<std::uint8_t> kind(nf, 0);
+  std::vector<float> seenArea(nf, 0.f), mirrorArea(nf, 0.f);
+  auto faces = [&](int, std::size_t begin, std::size_t end) {
+    for (std::size_t fi = begin; fi < end; ++fi) {
+      const auto& face = mesh.faces[fi];
+      for (std::uint32_t v : face)
+        if (v >= nv)
+          throw Error(
+              concat("mesh: face ", fi, ": vertex index ", v, " out of range (", nv, " vertices)"));
+      const int materialIndex = mesh.material.empty() ? 0 : mesh.material[fi];
+      if (materialIndex < 0 || static_cast<std::size_t>(materialIndex) >= sensor.materials.size())
+        throw Error(concat("mesh: face ", fi, ": material ", materialIndex,
+                           " is not in the sensor's materials (", sensor.materials.size(),
+                           " given)"));
+      const SarMaterial& material = sensor.materials[static_cast<std::size_t>(materialIndex)];
+      // The normal from the double coordinates: collinear input stays exactly degenerate.
+      const Vec3 &a = mesh.vertices[face[0]], &b = mesh.vertices[face[1]],
+                 &c = mesh.vertices[face[2]];
+      const Vec3 ab{b[0] - a[0], b[1] - a[1], b[2] - a[2]},
+          ac{c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      Vec3 n{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2],
+             ab[0] * ac[1] - ab[1] * ac[0]};
+      const double len = std::sqrt(dot(n, n));
+      const double scale = std::max({dot(ab, ab), dot(ac, ac), 1e-300});
+      if (!(len > 1e-12 * scale)) continue;  // zero area (repeated or collinear vertices)
+      for (double& x : n) x /= len;
+      const double nu = dot(n, g.u);
+      const bool facing = nu > 0;  // the stored winding's normal points to the sensor
+      const Vec3 no = facing ? n : Vec3{-n[0], -n[1], -n[2]};  // two-sided: oriented to the sensor
+      const double cosl = std::max(std::abs(nu), 1e-9);
+      double dominant = material.dominant;
+      if (!mesh.dominant.empty()) {
+        dominant = mesh.dominant[fi];
+        if (!(dominant >= 0 && dominant <= 1))
+          throw Error(concat("mesh: face ", fi, ": dominant ", dominant, " is not in [0, 1]"));
+      }
+      // Total power sigma0 A (pixel units); divided among the triangle's samples once they are
+      // counted, so a fully visible triangle keeps its energy exactly at any sampling.
+      const double area = 0.5 * len;
+      seenArea[fi] = float(area * cosl);
+      scene.power[fi] = static_cast<float>(material.sigma0(cosl) * area / cellArea);
+      scene.dominant[fi] = static_cast<float>(dominant);
+      scene.incidenceDeg[fi] = static_cast<float>(std::acos(std::min(1.0, cosl)) * 180.0 / M_PI);
+      // Range covered per sample: |d(range)/d(elevation)| = s |n.e| / (n.u).
+      const double ne = dot(no, g.e);
+      scene.coverage[fi] = static_cast<float>(sampleArea * s * std::abs(ne) / cosl);
+      scene.rangeWidth[fi] = static_cast<float>(view.dy * s * std::abs(ne) / cosl / rangeSpacing);
+      scene.layover[fi] = ne < 0;
+      kind[fi] = std::uint8_t(kValid | (facing ? kFacing : 0));
+      bool isGround = true;
+      for (std::uint32_t v : face)
+        isGround = isGround && std::abs(mesh.vertices[v][2] - groundZ) <= sensor.groundToleranceM;
+      if (isGround) {
+        kind[fi] |= kGround;
+        scene.isGround[fi] = 1;
+      } else if (sensor.doubleBounce) {
+        // Ground then facet: the half vector of the pair of directions is -l, so the facet's
+        // specular term is taken at N.H = -n.l; the sample area is that of the mirrored facet.
+        const double nh = -dot(no, g.l);
+        const Vec3 mirroredNormal{n[0], n[1], -n[2]};
+        const double cosMirror = std::max(std::abs(dot(mirroredNormal, g.u)), 1e-9);
+        mirrorArea[fi] = float(area * cosMirror);
+        if (nh > 0)
+          scene.doublePower[fi] =
+              static_cast<float>(groundReflectivity * material.specular(nh) * area / cellArea);
+        kind[fi] |= kDouble;
+      }
+    }
+  };
+  detail::parallelRanges(threads, nf, 4096, faces);
   for (std::size_t fi = 0; fi < nf; ++fi) {
-    const auto& face = mesh.faces[fi];
-    for (std::uint32_t v : face)
-      if (v >= nv)
-        throw Error(
-            concat("mesh: face ", fi, ": vertex index ", v, " out of range (", nv, " vertices)"));
-    const int materialIndex = mesh.material.empty() ? 0 : mesh.material[fi];
-    if (materialIndex < 0 || static_cast<std::size_t>(materialIndex) >= sensor.materials.size())
-      throw Error(concat("mesh: face ", fi, ": material ", materialIndex,
-                         " is not in the sensor's materials (", sensor.materials.size(),
-                         " given)"));
-    const SarMaterial& material = sensor.materials[static_cast<std::size_t>(materialIndex)];
-    // The normal from the double coordinates: collinear input stays exactly degenerate.
-    const Vec3 &a = mesh.vertices[face[0]], &b = mesh.vertices[face[1]],
-               &c = mesh.vertices[face[2]];
-    const Vec3 ab{b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ac{c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    Vec3 n{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2],
-           ab[0] * ac[1] - ab[1] * ac[0]};
-    const double len = std::sqrt(dot(n, n));
-    const double scale = std::max({dot(ab, ab), dot(ac, ac), 1e-300});
-    if (!(len > 1e-12 * scale)) {  // zero area (repeated or collinear vertices)
+    if (!(kind[fi] & kValid)) {
       ++scene.degenerate;
       continue;
     }
-    for (double& x : n) x /= len;
-    const double nu = dot(n, g.u);
-    const bool facing = nu > 0;  // the stored winding's normal points to the sensor
-    const Vec3 no = facing ? n : Vec3{-n[0], -n[1], -n[2]};  // two-sided: oriented to the sensor
-    const double cosl = std::max(std::abs(nu), 1e-9);
-    double dominant = material.dominant;
-    if (!mesh.dominant.empty()) {
-      dominant = mesh.dominant[fi];
-      if (!(dominant >= 0 && dominant <= 1))
-        throw Error(concat("mesh: face ", fi, ": dominant ", dominant, " is not in [0, 1]"));
-    }
-    // Total power sigma0 A (pixel units); divided among the triangle's samples once they are
-    // counted, so a fully visible triangle keeps its energy exactly at any sampling.
-    const double area = 0.5 * len;
-    scene.projectedArea.push_back(float(area * cosl));
-    scene.power[fi] = static_cast<float>(material.sigma0(cosl) * area / cellArea);
-    scene.dominant[fi] = static_cast<float>(dominant);
-    scene.incidenceDeg[fi] = static_cast<float>(std::acos(std::min(1.0, cosl)) * 180.0 / M_PI);
-    // Range covered per sample: |d(range)/d(elevation)| = s |n.e| / (n.u).
-    const double ne = dot(no, g.e);
-    scene.coverage[fi] = static_cast<float>(sampleArea * s * std::abs(ne) / cosl);
-    scene.rangeWidth[fi] = static_cast<float>(view.dy * s * std::abs(ne) / cosl / rangeSpacing);
-    scene.layover[fi] = ne < 0;
+    const auto& face = mesh.faces[fi];
     const std::uint32_t tri[3] = {face[0], face[1], face[2]};
     scene.visibleIdx.insert(scene.visibleIdx.end(), tri, tri + 3);
     scene.visibleFace.push_back(static_cast<std::uint32_t>(fi));
-    if (facing) {
+    scene.projectedArea.push_back(seenArea[fi]);
+    if (kind[fi] & kFacing) {
       scene.frontIdx.insert(scene.frontIdx.end(), tri, tri + 3);
       scene.frontFace.push_back(static_cast<std::uint32_t>(fi));
       scene.frontVisible.push_back(static_cast<std::uint32_t>(scene.visibleFace.size() - 1));
     }
-    bool isGround = true;
-    for (std::uint32_t v : face)
-      isGround = isGround && std::abs(mesh.vertices[v][2] - groundZ) <= sensor.groundToleranceM;
-    if (isGround) {
-      ++scene.ground;
-      scene.isGround[fi] = 1;
-    } else if (sensor.doubleBounce) {
-      // Ground then facet: the half vector of the pair of directions is -l, so the facet's
-      // specular term is taken at N.H = -n.l; the sample area is that of the mirrored facet.
-      const double nh = -dot(no, g.l);
-      const Vec3 mirroredNormal{n[0], n[1], -n[2]};
-      const double cosMirror = std::max(std::abs(dot(mirroredNormal, g.u)), 1e-9);
-      scene.projectedMirrorArea.push_back(float(area * cosMirror));
-      if (nh > 0)
-        scene.doublePower[fi] =
-            static_cast<float>(groundReflectivity * material.specular(nh) * area / cellArea);
+    if (kind[fi] & kGround) ++scene.ground;
+    if (kind[fi] & kDouble) {
+      scene.projectedMirrorArea.push_back(mirrorArea[fi]);
       scene.doubleIdx.insert(scene.doubleIdx.end(), tri, tri + 3);
       scene.doubleFace.push_back(static_cast<std::uint32_t>(fi));
     }
@@ -397,7 +417,9 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   view.dy = std::max(view.dy, slantSpacing * cotT / (16.0 * k));
 
   const auto p0 = Clock::now();
-  PreparedScene scene = prepare(mesh, sensor, g, view, da * dr, dr);
+  const int threads = options_.threads > 0 ? options_.threads
+                                           : int(std::max(1u, std::thread::hardware_concurrency()));
+  PreparedScene scene = prepare(mesh, sensor, g, view, da * dr, dr, threads);
   stats.prepareS = seconds(p0, Clock::now());
   stats.degenerate = scene.degenerate;
   stats.groundFaces = scene.ground;
@@ -467,8 +489,6 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   stats.viewCols = view.cols;
   stats.viewRows = view.rows;
 
-  const int threads = options_.threads > 0 ? options_.threads
-                                           : int(std::max(1u, std::thread::hardware_concurrency()));
   SarImage image;
   image.grid = grid;
   const std::size_t cells = grid.cells();
