@@ -1,8 +1,10 @@
 // SAR renderer benchmark: a synthetic city (ground grid + box buildings) rendered through the
 // EGL/OpenGL renderer, time split into upload / render / read-back / CPU scatter; curves over
-// the triangle count and the image size. Goal (issue 7): 550k triangles at 2048 x 2048 in <= 1 s
-// on a 2-core CPU through llvmpipe.
-//   bench_render [--quick] [--runs N] [--device I]
+// the triangle count (0.1-5 M) x the image size (512^2-4096^2), the shadow / double-bounce knobs
+// and the oversampling. Goal (issue 7): 550k triangles at 2048 x 2048 in <= 1 s on a 2-core CPU
+// through llvmpipe.
+//   bench_render [--quick] [--runs N] [--grid-runs N] [--threads T] [--device I]
+//                [--case TRIANGLES SIZE K]
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -76,7 +78,8 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int runs) {
+Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int runs,
+            bool shadow = true, bool doubleBounce = true) {
   const double theta = 35 * M_PI / 180;
   // The city fills a size x size image at 1 m: `size` m of azimuth, size / sin(theta) m of
   // ground range.
@@ -85,7 +88,8 @@ Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int r
   sensor.incidenceDeg = 35;
   sensor.oversampling = k;
   sensor.speckle = false;
-  sensor.doubleBounce = true;
+  sensor.doubleBounce = doubleBounce;
+  sensor.shadow = shadow;
   sensor.materials = {SarMaterial{0.1, 1, 0.3, 0.2, 0}};
   sensor.rows = size;
   sensor.cols = size;
@@ -133,7 +137,7 @@ void print(const Row& r, double baseline) {
 
 int main(int argc, char** argv) {
   bool quick = false;
-  int runs = 3;
+  int runs = 3, gridRuns = 1;
   struct {
     std::size_t triangles = 0;
     int size = 0, k = 1;
@@ -144,6 +148,8 @@ int main(int argc, char** argv) {
       quick = true;
     else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc)
       runs = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--grid-runs") && i + 1 < argc)
+      gridRuns = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--case") && i + 3 < argc) {
       single.triangles = std::strtoul(argv[++i], nullptr, 10);
       single.size = std::atoi(argv[++i]);
@@ -154,18 +160,20 @@ int main(int argc, char** argv) {
       options.device = std::atoi(argv[++i]);
     else {
       std::fprintf(stderr,
-                   "usage: bench_render [--quick] [--runs N] [--threads T] [--device I] [--case "
+                   "usage: bench_render [--quick] [--runs N] [--grid-runs N] [--threads T] "
+                   "[--device I] [--case "
                    "TRIANGLES SIZE K]\n");
       return 2;
     }
   }
   auto renderer = lisar::makeGlSarRenderer(options);
   std::printf(
-      "renderer: %s\nmedian of %d runs; seconds; ratio = total / total of the reference "
+      "renderer: %s\nmedian of %d runs (grid of curves: %d); seconds; ratio = total / total of "
+      "the reference "
       "(550k triangles, 2048 x 2048, k = 1)\n",
-      renderer->description().c_str(), runs);
+      renderer->description().c_str(), runs, gridRuns);
   std::printf(
-      "drawn = triangles drawn per tile (visible + shadow + mirrored passes); stage columns are "
+      "drawn = triangles drawn (visible + shadow + mirrored passes, all tiles); stage columns are "
       "the\n"
       "render thread's wall seconds (count and scatter overlap the GL passes on worker threads);\n"
       "cpu = process CPU seconds of one render (all threads, llvmpipe's included), cpu/wall = "
@@ -182,12 +190,19 @@ int main(int argc, char** argv) {
   const double base = reference.stats.totalS;
   print(reference, base);
   if (quick) return 0;
-  std::printf("-- triangle count at 2048 x 2048, k = 1\n");
-  for (std::size_t n : {100000ul, 1000000ul, 2000000ul, 5000000ul})
-    print(measure(*renderer, n, 2048, 1, runs), base);
-  std::printf("-- image size at 550k triangles, k = 1\n");
-  for (int size : {512, 1024, 4096}) print(measure(*renderer, 550000, size, 1, runs), base);
+  // The grid of curves: one run per case unless --grid-runs says more.
+  for (int size : {512, 1024, 2048, 4096}) {
+    std::printf("-- triangle count at %d x %d, k = 1\n", size, size);
+    for (std::size_t n : {100000ul, 550000ul, 1000000ul, 2000000ul, 5000000ul})
+      print(measure(*renderer, n, size, 1, gridRuns), base);
+  }
+  std::printf(
+      "-- knobs at 550k triangles, 2048 x 2048, k = 1: no shadow layer; no double bounce; "
+      "neither\n");
+  print(measure(*renderer, 550000, 2048, 1, runs, false, true), base);
+  print(measure(*renderer, 550000, 2048, 1, runs, true, false), base);
+  print(measure(*renderer, 550000, 2048, 1, runs, false, false), base);
   std::printf("-- oversampling at 550k triangles, 2048 x 2048\n");
-  for (int k : {2, 4}) print(measure(*renderer, 550000, 2048, k, runs), base);
+  for (int k : {2, 4}) print(measure(*renderer, 550000, 2048, k, gridRuns), base);
   return 0;
 }
