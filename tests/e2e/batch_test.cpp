@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -65,8 +66,8 @@ void runOnSlurm(const std::string& args, const fs::path& out) {
 // Shared by the tests of the suite: the city, its whole run, its 2x2 tiles and their batch.
 struct City {
   test::TempDir dir;
-  std::vector<fs::path> tiles;
-  test::CommandResult batch, single;
+  std::vector<fs::path> tiles, tiles9;
+  test::CommandResult batch, batch9, single;
   std::string error;  // set-up failure
 };
 City* gCity = nullptr;
@@ -96,9 +97,17 @@ class BatchCity : public ::testing::Test {
     if (r.exitCode != 0) return void(c.error = "split: " + r.err);
     std::istringstream lines(r.out);
     for (std::string line; std::getline(lines, line);) c.tiles.push_back(line);
+    // 3 x 3 tiles: 70, 70 and 60 m wide (seams at +70 and +140 m).
+    r = test::runLisar("batch --split-input " + (d / "city" / "cloud.las").string() +
+                       " --split 3 --split-align 10 -o " + (d / "tiles9").string());
+    if (r.exitCode != 0) return void(c.error = "split 3: " + r.err);
+    std::istringstream lines9(r.out);
+    for (std::string line; std::getline(lines9, line);) c.tiles9.push_back(line);
     writeJson(d / "scene.json", cityScene());
     c.batch = test::runLisar("batch " + (d / "scene.json").string() + tileArgs(c.tiles) +
                              " -o " + (d / "batch").string() + " --jobs 2");
+    c.batch9 = test::runLisar("batch " + (d / "scene.json").string() + tileArgs(c.tiles9) +
+                              " -o " + (d / "batch9").string() + " --jobs 2");
     // The whole city as one tile: the same radar lattice as the tiles, for the SAR comparison.
     c.single = test::runLisar("batch " + (d / "scene.json").string() + " " +
                               (d / "city" / "cloud.las").string() + " -o " + (d / "single").string());
@@ -110,7 +119,9 @@ class BatchCity : public ::testing::Test {
   void SetUp() override {
     ASSERT_TRUE(gCity->error.empty()) << gCity->error;
     ASSERT_EQ(gCity->tiles.size(), 4u);
+    ASSERT_EQ(gCity->tiles9.size(), 9u);
     ASSERT_EQ(gCity->batch.exitCode, 0) << gCity->batch.out << gCity->batch.err;
+    ASSERT_EQ(gCity->batch9.exitCode, 0) << gCity->batch9.out << gCity->batch9.err;
     ASSERT_EQ(gCity->single.exitCode, 0) << gCity->single.out << gCity->single.err;
   }
   static fs::path path(const std::string& p) { return gCity->dir / p; }
@@ -129,9 +140,36 @@ struct Agreement {
   }
 };
 
-// seamX/seamY: the tile edges (world); cells within `seamBand` of them count as seam cells.
-Agreement compare(const RasterF& whole, const RasterF& mosaic, double tolerance, double seamX,
-                  double seamY, double seamBand) {
+// The inner edges of a batch's cores (world x and y): its seams.
+struct Seams {
+  std::vector<double> x, y;
+  bool near(double px, double py, double band) const {
+    for (double sx : x)
+      if (std::abs(px - sx) < band) return true;
+    for (double sy : y)
+      if (std::abs(py - sy) < band) return true;
+    return false;
+  }
+};
+Seams seamsOf(const fs::path& batchDir) {
+  const json plan = json::parse(slurp(batchDir / "batch.json"));
+  double maxX = -INFINITY, maxY = -INFINITY;
+  for (const json& t : plan["tiles"]) {
+    maxX = std::max(maxX, t["core"][2].get<double>());
+    maxY = std::max(maxY, t["core"][3].get<double>());
+  }
+  Seams s;
+  for (const json& t : plan["tiles"]) {
+    const double x = t["core"][2], y = t["core"][3];
+    if (x < maxX && std::find(s.x.begin(), s.x.end(), x) == s.x.end()) s.x.push_back(x);
+    if (y < maxY && std::find(s.y.begin(), s.y.end(), y) == s.y.end()) s.y.push_back(y);
+  }
+  return s;
+}
+
+// Cells within `seamBand` of a seam count as seam cells.
+Agreement compare(const RasterF& whole, const RasterF& mosaic, double tolerance, const Seams& seams,
+                  double seamBand) {
   Agreement a;
   for (int row = 0; row < mosaic.rows; ++row)
     for (int col = 0; col < mosaic.cols; ++col) {
@@ -148,7 +186,7 @@ Agreement compare(const RasterF& whole, const RasterF& mosaic, double tolerance,
       }
       const double diff = std::abs(double(w) - double(m));
       const bool ok = diff <= tolerance;
-      const bool seam = std::abs(x - seamX) < seamBand || std::abs(y - seamY) < seamBand;
+      const bool seam = seams.near(x, y, seamBand);
       ++a.cells;
       a.within += ok;
       a.seamCells += seam;
@@ -158,124 +196,293 @@ Agreement compare(const RasterF& whole, const RasterF& mosaic, double tolerance,
   return a;
 }
 
-// The synthetic city's origin is 513000, 5403000 (lisar synth's default), 200 m: seams at +100.
-constexpr double kSeamX = 513100, kSeamY = 5403100;
+// The tiled batches: 2 x 2 (seams at +100 m) and 3 x 3 (+70, +140 m) tiles of the 200 m city.
+const std::vector<std::pair<const char*, std::size_t>> kBatches = {{"batch", 4}, {"batch9", 9}};
 
 TEST_F(BatchCity, EveryTileDoneAndTheSummarySaysSo) {
   EXPECT_NE(gCity->batch.out.find("4 tiles: 4 done, 0 skipped (already done), 0 failed"),
             std::string::npos)
       << gCity->batch.out;
-  const json plan = json::parse(slurp(path("batch/batch.json")));
-  // h_max from the data: the city's buildings stand up to a few tens of metres.
-  EXPECT_GT(plan["h_max_m"].get<double>(), 5);
-  EXPECT_LT(plan["h_max_m"].get<double>(), 80);
-  EXPECT_GE(plan["buffer_m"].get<double>(),
-            plan["h_max_m"].get<double>() / std::tan(35 * M_PI / 180));
-  EXPECT_GE(plan["buffer_m"].get<double>(), 18);  // the SMRF window
-  for (const json& t : plan["tiles"]) {
-    const fs::path tile = path("batch/tiles") / t["name"].get<std::string>();
-    EXPECT_TRUE(fs::exists(tile / "DONE")) << tile;
-    EXPECT_TRUE(fs::exists(tile / "log.txt")) << tile;
-    // The buffered input holds more than the tile itself.
-    EXPECT_GT(readLasHeader(tile / "input.las").pointCount, t["points"].get<std::uint64_t>());
+  EXPECT_NE(gCity->batch9.out.find("9 tiles: 9 done, 0 skipped (already done), 0 failed"),
+            std::string::npos)
+      << gCity->batch9.out;
+  for (const auto& [name, count] : kBatches) {
+    const json plan = json::parse(slurp(path(name) / "batch.json"));
+    // h_max from the data: the city's buildings stand up to a few tens of metres.
+    EXPECT_GT(plan["h_max_m"].get<double>(), 5);
+    EXPECT_LT(plan["h_max_m"].get<double>(), 80);
+    EXPECT_GE(plan["buffer_m"].get<double>(),
+              plan["h_max_m"].get<double>() / std::tan(35 * M_PI / 180));
+    ASSERT_EQ(plan["tiles"].size(), count);
+    for (const json& t : plan["tiles"]) {
+      const fs::path tile = path(name) / "tiles" / t["name"].get<std::string>();
+      EXPECT_TRUE(fs::exists(tile / "DONE")) << tile;
+      EXPECT_TRUE(fs::exists(tile / "log.txt")) << tile;
+      // Per-tile buffer: at least the SMRF window (+2 cells), at most the plan's largest; the
+      // buffered input holds more than the tile and stays inside its core grown by its buffer.
+      const double b = t["buffer_m"];
+      EXPECT_GE(b, 20.0) << tile;
+      EXPECT_LE(b, plan["buffer_m"].get<double>()) << tile;
+      EXPECT_GE(b, t["h_max_m"].get<double>() / std::tan(35 * M_PI / 180)) << tile;
+      const LasHeaderInfo h = readLasHeader(tile / "input.las");
+      EXPECT_GT(h.pointCount, t["points"].get<std::uint64_t>());
+      EXPECT_GE(h.min[0], t["core"][0].get<double>() - b - 1e-3) << tile;
+      EXPECT_GE(h.min[1], t["core"][1].get<double>() - b - 1e-3) << tile;
+      EXPECT_LE(h.max[0], t["core"][2].get<double>() + b + 1e-3) << tile;
+      EXPECT_LE(h.max[1], t["core"][3].get<double>() + b + 1e-3) << tile;
+      std::printf("[ measured ] %s %s: h_max %.1f m, buffer %.1f m, %llu buffered points\n", name,
+                  t["name"].get<std::string>().c_str(), t["h_max_m"].get<double>(), b,
+                  static_cast<unsigned long long>(h.pointCount));
+    }
+    const json summary = json::parse(slurp(path(name) / "summary.json"));
+    ASSERT_EQ(summary["tiles"].size(), count);
+    for (const json& t : summary["tiles"]) EXPECT_GT(t["peak_rss_kb"].get<long>(), 0);
   }
-  const json summary = json::parse(slurp(path("batch/summary.json")));
-  ASSERT_EQ(summary["tiles"].size(), 4u);
-  for (const json& t : summary["tiles"]) EXPECT_GT(t["peak_rss_kb"].get<long>(), 0);
 }
 
 TEST_F(BatchCity, DtmMosaicMatchesTheWholeRunAtTheSeamsToo) {
   const RasterF whole = readRasterF(path("whole/dtm.tif"));
-  for (const char* file : {"batch/mosaic/dtm.tif", "batch/mosaic/dtm.vrt"}) {
-    const RasterF mosaic = readRasterF(path(file));
-    EXPECT_NEAR(mosaic.cols, whole.cols, 1) << file;
-    EXPECT_NEAR(mosaic.rows, whole.rows, 1) << file;
-    Agreement a = compare(whole, mosaic, 0.05, kSeamX, kSeamY, 5);
-    EXPECT_GT(a.cells, 0.95 * whole.cols * whole.rows) << file;
-    EXPECT_EQ(a.missing, 0u) << file;
-    EXPECT_GE(a.share(), 0.99) << file << ": " << a.within << " of " << a.cells;
-    EXPECT_GE(a.seamShare(), 0.99) << file << ": " << a.seamWithin << " of " << a.seamCells;
-    std::printf("[ measured ] %s: %.4f of %zu cells within 0.05 m, seams (5 m) %.4f of %zu, "
-                "median |d| %.4f m\n",
-                file, a.share(), a.cells, a.seamShare(), a.seamCells, a.median());
+  for (const auto& [name, count] : kBatches) {
+    const Seams seams = seamsOf(path(name));
+    ASSERT_EQ(seams.x.size(), count == 4 ? 1u : 2u);
+    for (const char* product : {"mosaic/dtm.tif", "mosaic/dtm.vrt"}) {
+      const std::string file = std::string(name) + "/" + product;
+      const RasterF mosaic = readRasterF(path(file));
+      EXPECT_NEAR(mosaic.cols, whole.cols, 1) << file;
+      EXPECT_NEAR(mosaic.rows, whole.rows, 1) << file;
+      Agreement a = compare(whole, mosaic, 0.05, seams, 5);
+      EXPECT_GT(a.cells, 0.95 * whole.cols * whole.rows) << file;
+      EXPECT_EQ(a.missing, 0u) << file;
+      EXPECT_GE(a.share(), 0.99) << file << ": " << a.within << " of " << a.cells;
+      EXPECT_GE(a.seamShare(), 0.99) << file << ": " << a.seamWithin << " of " << a.seamCells;
+      std::printf("[ measured ] %s: %.4f of %zu cells within 0.05 m, seams (5 m) %.4f of %zu, "
+                  "median |d| %.4f m\n",
+                  file.c_str(), a.share(), a.cells, a.seamShare(), a.seamCells, a.median());
+    }
   }
 }
 
 TEST_F(BatchCity, RoughnessMosaicMatchesTheWholeRun) {
   const RasterF whole = readRasterF(path("whole/roughness/sigma_h.tif"));
-  const RasterF mosaic = readRasterF(path("batch/mosaic/sigma_h.tif"));
-  Agreement a = compare(whole, mosaic, 0.01, kSeamX, kSeamY, 10);
-  EXPECT_GT(a.cells, 0.9 * whole.cols * whole.rows);
-  EXPECT_GE(a.share(), 0.95) << a.within << " of " << a.cells;
-  EXPECT_GE(a.seamShare(), 0.95) << a.seamWithin << " of " << a.seamCells;
-  std::printf("[ measured ] sigma_h: %.4f of %zu regions within 0.01 m, seams %.4f of %zu\n",
-              a.share(), a.cells, a.seamShare(), a.seamCells);
+  for (const auto& [name, count] : kBatches) {
+    const RasterF mosaic = readRasterF(path(name) / "mosaic/sigma_h.tif");
+    Agreement a = compare(whole, mosaic, 0.01, seamsOf(path(name)), 10);
+    EXPECT_GT(a.cells, 0.9 * whole.cols * whole.rows) << name;
+    EXPECT_GE(a.share(), 0.95) << name << ": " << a.within << " of " << a.cells;
+    EXPECT_GE(a.seamShare(), 0.95) << name << ": " << a.seamWithin << " of " << a.seamCells;
+    std::printf("[ measured ] %s sigma_h: %.4f of %zu regions within 0.01 m, seams %.4f of %zu\n",
+                name, a.share(), a.cells, a.seamShare(), a.seamCells);
+  }
 }
 
 TEST_F(BatchCity, GeocodedBackscatterAndMasksMatchTheWholeCityOnTheSameRadarLattice) {
-  const fs::path w = path("single/mosaic/geocoded.tif"), m = path("batch/mosaic/geocoded.tif");
-  const RasterF wholeDb = readRasterF(w, 1), mosaicDb = readRasterF(m, 1);
-  Agreement db = compare(wholeDb, mosaicDb, 1.0, kSeamX, kSeamY, 5);
-  EXPECT_GT(db.cells, 0.7 * wholeDb.cols * wholeDb.rows);
-  const double median = db.median();
-  // Cell by cell the renderer's sensor-view samples start at each mesh's own edge and the
-  // greedy TIN of a tile is not the whole city's, so single cells differ (no bias); 5 x 5 m
-  // blocks (mean linear power) agree closely.
-  EXPECT_LT(median, 0.5) << "median |d dB| per cell";
-  ASSERT_EQ(wholeDb.cols, mosaicDb.cols);
-  ASSERT_EQ(wholeDb.rows, mosaicDb.rows);
-  ASSERT_EQ(wholeDb.transform.t, mosaicDb.transform.t);
-  std::vector<double> blockDiff;
-  std::size_t seamBlocks = 0, seamBlocksWithin = 0;
-  for (int r0 = 0; r0 + 5 <= wholeDb.rows; r0 += 5)
-    for (int c0 = 0; c0 + 5 <= wholeDb.cols; c0 += 5) {
-      double pw = 0, pm = 0;
-      int n = 0;
-      for (int r = r0; r < r0 + 5; ++r)
-        for (int c = c0; c < c0 + 5; ++c) {
-          const float a = wholeDb.at(c, r), b = mosaicDb.at(c, r);
-          if (std::isnan(a) || std::isnan(b)) continue;
-          pw += std::pow(10.0, a / 10), pm += std::pow(10.0, b / 10), ++n;
+  const fs::path w = path("single/mosaic/geocoded.tif");
+  const RasterF wholeDb = readRasterF(w, 1);
+  for (const auto& [name, count] : kBatches) {
+    SCOPED_TRACE(name);
+    const Seams seams = seamsOf(path(name));
+    const fs::path m = path(name) / "mosaic/geocoded.tif";
+    const RasterF mosaicDb = readRasterF(m, 1);
+    Agreement db = compare(wholeDb, mosaicDb, 1.0, seams, 5);
+    EXPECT_GT(db.cells, 0.7 * wholeDb.cols * wholeDb.rows);
+    const double median = db.median();
+    // Cell by cell the renderer's sensor-view samples start at each mesh's own edge and the
+    // greedy TIN of a tile is not the whole city's, so single cells differ (no bias); 5 x 5 m
+    // blocks (mean linear power) agree closely.
+    EXPECT_LT(median, 0.5) << "median |d dB| per cell";
+    ASSERT_EQ(wholeDb.cols, mosaicDb.cols);
+    ASSERT_EQ(wholeDb.rows, mosaicDb.rows);
+    ASSERT_EQ(wholeDb.transform.t, mosaicDb.transform.t);
+    std::vector<double> blockDiff;
+    std::size_t seamBlocks = 0, seamBlocksWithin = 0;
+    for (int r0 = 0; r0 + 5 <= wholeDb.rows; r0 += 5)
+      for (int c0 = 0; c0 + 5 <= wholeDb.cols; c0 += 5) {
+        double pw = 0, pm = 0;
+        int n = 0;
+        for (int r = r0; r < r0 + 5; ++r)
+          for (int c = c0; c < c0 + 5; ++c) {
+            const float a = wholeDb.at(c, r), b = mosaicDb.at(c, r);
+            if (std::isnan(a) || std::isnan(b)) continue;
+            pw += std::pow(10.0, a / 10), pm += std::pow(10.0, b / 10), ++n;
+          }
+        if (n < 13) continue;
+        const double d = std::abs(10 * std::log10(pw / pm));
+        blockDiff.push_back(d);
+        const double x = wholeDb.transform.worldX(c0 + 2.5, 0);
+        const double y = wholeDb.transform.worldY(0, r0 + 2.5);
+        if (seams.near(x, y, 5)) {
+          ++seamBlocks;
+          seamBlocksWithin += d <= 1.0;
         }
-      if (n < 13) continue;
-      const double d = std::abs(10 * std::log10(pw / pm));
-      blockDiff.push_back(d);
-      const double x = wholeDb.transform.worldX(c0 + 2.5, 0), y = wholeDb.transform.worldY(0, r0 + 2.5);
-      if (std::abs(x - kSeamX) < 5 || std::abs(y - kSeamY) < 5) {
-        ++seamBlocks;
-        seamBlocksWithin += d <= 1.0;
       }
+    ASSERT_GT(blockDiff.size(), 1000u);
+    std::sort(blockDiff.begin(), blockDiff.end());
+    const double blockMedian = blockDiff[blockDiff.size() / 2];
+    const double blockP90 = blockDiff[blockDiff.size() * 9 / 10];
+    EXPECT_LT(blockMedian, 0.25);
+    EXPECT_LT(blockP90, 1.0);
+    EXPECT_GE(double(seamBlocksWithin) / seamBlocks, 0.85)
+        << seamBlocksWithin << " of " << seamBlocks;
+    std::printf("[ measured ] %s backscatter per cell: median |d| %.3f dB, %.4f within 1 dB (%zu "
+                "cells), seams %.4f; 5 m blocks: median %.3f dB, p90 %.3f dB, seam blocks within "
+                "1 dB %.4f of %zu\n",
+                name, median, db.share(), db.cells, db.seamShare(), blockMedian, blockP90,
+                double(seamBlocksWithin) / seamBlocks, seamBlocks);
+    for (int band : {2, 3}) {
+      const RasterF whole = readRasterF(w, band), mosaic = readRasterF(m, band);
+      // Masks: share > 0.5 on both sides or on neither.
+      std::size_t cells = 0, agree = 0;
+      for (int row = 0; row < mosaic.rows; ++row)
+        for (int col = 0; col < mosaic.cols; ++col) {
+          const float a = whole.at(col, row), b = mosaic.at(col, row);
+          if (std::isnan(a) || std::isnan(b)) continue;
+          ++cells;
+          agree += (a > 0.5f) == (b > 0.5f);
+        }
+      EXPECT_GT(cells, 0.8 * whole.cols * whole.rows);
+      EXPECT_GE(double(agree) / cells, 0.98) << (band == 2 ? "layover" : "shadow");
+      std::printf("[ measured ] %s %s mask agreement %.4f of %zu cells\n", name,
+                  band == 2 ? "layover" : "shadow", double(agree) / cells, cells);
     }
-  ASSERT_GT(blockDiff.size(), 1000u);
-  std::sort(blockDiff.begin(), blockDiff.end());
-  const double blockMedian = blockDiff[blockDiff.size() / 2];
-  const double blockP90 = blockDiff[blockDiff.size() * 9 / 10];
-  EXPECT_LT(blockMedian, 0.25);
-  EXPECT_LT(blockP90, 1.0);
-  EXPECT_GE(double(seamBlocksWithin) / seamBlocks, 0.85) << seamBlocksWithin << " of " << seamBlocks;
-  std::printf("[ measured ] backscatter per cell: median |d| %.3f dB, %.4f within 1 dB (%zu cells),"
-              " seams %.4f; 5 m blocks: median %.3f dB, p90 %.3f dB, seam blocks within 1 dB "
-              "%.4f of %zu\n",
-              median, db.share(), db.cells, db.seamShare(), blockMedian, blockP90,
-              double(seamBlocksWithin) / seamBlocks, seamBlocks);
-  for (int band : {2, 3}) {
-    const RasterF whole = readRasterF(w, band), mosaic = readRasterF(m, band);
-    // Masks: share > 0.5 on both sides or on neither.
-    std::size_t cells = 0, agree = 0;
-    for (int row = 0; row < mosaic.rows; ++row)
-      for (int col = 0; col < mosaic.cols; ++col) {
-        const int wc = int(std::floor(whole.transform.colOf(mosaic.transform.worldX(col + 0.5, 0))));
-        const int wr = int(std::floor(whole.transform.rowOf(mosaic.transform.worldY(0, row + 0.5))));
-        if (!whole.inside(wc, wr)) continue;
-        const float a = whole.at(wc, wr), b = mosaic.at(col, row);
-        if (std::isnan(a) || std::isnan(b)) continue;
-        ++cells;
-        agree += (a > 0.5f) == (b > 0.5f);
+  }
+}
+
+// A radar-geometry mosaic (mosaic/sar/) and where its pixel (0, 0) sits on the lattice.
+struct RadarMosaic {
+  ExrImage image;
+  json meta;
+  long long row0 = 0, col0 = 0;
+  const std::vector<float>& layer(const std::string& n) const { return image.channel(n); }
+};
+RadarMosaic readRadarMosaic(const fs::path& batchDir) {
+  RadarMosaic m;
+  m.image = readExr(batchDir / "mosaic/sar/image.exr");
+  m.meta = json::parse(slurp(batchDir / "mosaic/sar/metadata.json"));
+  const json& g = m.meta["grid"];
+  m.row0 = std::llround(g["azimuth0_m"].get<double>() / g["azimuth_spacing_m"].get<double>());
+  m.col0 = std::llround(g["range0_m"].get<double>() / g["range_spacing_m"].get<double>());
+  return m;
+}
+
+// The map point at height z of radar pixel (row, col) of a plane-wave grid (DESIGN.md).
+std::array<double, 2> groundPoint(const json& meta, double row, double col, double z) {
+  const double psi = meta["sensor"]["heading_deg"].get<double>() * M_PI / 180;
+  const double theta = meta["sensor"]["incidence_deg"].get<double>() * M_PI / 180;
+  const double side = meta["sensor"]["look"] == "left" ? -1 : 1;
+  const json& g = meta["grid"];
+  const double a = g["azimuth0_m"].get<double>() + row * g["azimuth_spacing_m"].get<double>();
+  const double r = g["range0_m"].get<double>() + col * g["range_spacing_m"].get<double>();
+  const double along = (r + std::cos(theta) * z) / std::sin(theta);
+  return {a * std::sin(psi) + along * side * std::cos(psi),
+          a * std::cos(psi) - along * side * std::sin(psi)};
+}
+
+TEST_F(BatchCity, RadarGeometryMosaicMatchesTheWholeCityOnTheSameLattice) {
+  const RadarMosaic whole = readRadarMosaic(path("single"));
+  const std::vector<std::string> layers = {"intensity", "single", "double", "shadow",
+                                           "layover",   "incidence", "height", "count"};
+  EXPECT_EQ(whole.image.names.size(), layers.size());
+  const double zMid = [] {
+    RasterF dtm = readRasterF(gCity->dir / "whole/dtm.tif");
+    std::vector<float> v;
+    for (float x : dtm.values)
+      if (!dtm.isNodata(x)) v.push_back(x);
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return double(v[v.size() / 2]);
+  }();
+  for (const auto& [name, count] : kBatches) {
+    SCOPED_TRACE(name);
+    const fs::path dir = path(name);
+    const Seams seams = seamsOf(dir);
+    const RadarMosaic m = readRadarMosaic(dir);
+    // The conventions of a single run's sar/: every layer, the grid in the metadata, a quicklook.
+    for (const auto& l : layers) EXPECT_NO_THROW(m.layer(l)) << l;
+    ASSERT_EQ(m.meta["grid"]["rows"], m.image.rows);
+    ASSERT_EQ(m.meta["grid"]["cols"], m.image.cols);
+    EXPECT_EQ(m.meta["sensor"]["rows"], m.image.rows);
+    const RasterF ql = readRasterF(dir / "mosaic/sar/quicklook.png");
+    EXPECT_EQ(ql.cols, m.image.cols);
+    EXPECT_EQ(ql.rows, m.image.rows);
+    ASSERT_EQ(m.meta["mosaic"]["tiles"].size(), count);
+    // Placement: every pixel of the mosaic is, exactly, a pixel of one tile's own image at the
+    // stated offset (all layers), and the tiles' shares add up to the mosaic's valid pixels.
+    const std::size_t n = m.image.channels[0].size();
+    std::vector<char> matched(n, 0);
+    std::size_t owned = 0, valid = 0;
+    for (const json& t : m.meta["mosaic"]["tiles"]) {
+      const ExrImage img = readExr(dir / "tiles" / t["tile"].get<std::string>() / "run/sar/image.exr");
+      const long long dr = t["row_offset"], dc = t["col_offset"];
+      owned += t["pixels"].get<std::size_t>();
+      for (int r = 0; r < img.rows; ++r)
+        for (int c = 0; c < img.cols; ++c) {
+          const long long mr = r + dr, mc = c + dc;
+          if (mr < 0 || mc < 0 || mr >= m.image.rows || mc >= m.image.cols) continue;
+          const std::size_t i = std::size_t(mr * m.image.cols + mc);
+          bool same = true;
+          for (const auto& l : layers) {
+            const float a = m.layer(l)[i], b = img.channel(l)[std::size_t(r) * img.cols + c];
+            same &= a == b || (std::isnan(a) && std::isnan(b));
+          }
+          matched[i] |= same && !std::isnan(m.layer("count")[i]);
+        }
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::isnan(m.layer("count")[i])) continue;
+      ++valid;
+      ASSERT_TRUE(matched[i]) << "pixel " << i;
+    }
+    EXPECT_EQ(owned, valid);
+    EXPECT_EQ(m.meta["mosaic"]["owned_but_outside_the_tile_image"], 0);
+    // Against the whole city as one tile (the same lattice): coverage (no gaps at the seams),
+    // energy, per-pixel intensity, masks.
+    std::size_t common = 0, gaps = 0, extra = 0, within = 0, seamPixels = 0, seamWithin = 0;
+    std::size_t maskCells = 0, shadowAgree = 0, layoverAgree = 0;
+    double ew = 0, em = 0;
+    std::vector<double> diff;
+    const auto& wi = whole.layer("intensity");
+    for (int r = 0; r < whole.image.rows; ++r)
+      for (int c = 0; c < whole.image.cols; ++c) {
+        const std::size_t iw = std::size_t(r) * whole.image.cols + c;
+        const long long mr = r + whole.row0 - m.row0, mc = c + whole.col0 - m.col0;
+        const bool inside = mr >= 0 && mc >= 0 && mr < m.image.rows && mc < m.image.cols;
+        const std::size_t im = inside ? std::size_t(mr * m.image.cols + mc) : 0;
+        const bool hasW = !std::isnan(whole.layer("count")[iw]);
+        const bool hasM = inside && !std::isnan(m.layer("count")[im]);
+        gaps += hasW && !hasM;
+        extra += hasM && !hasW;
+        if (!hasW || !hasM) continue;
+        ++common;
+        const double a = wi[iw], b = m.layer("intensity")[im];
+        ew += a, em += b;
+        ++maskCells;
+        shadowAgree += (whole.layer("shadow")[iw] > 0.5f) == (m.layer("shadow")[im] > 0.5f);
+        layoverAgree += (whole.layer("layover")[iw] > 0.5f) == (m.layer("layover")[im] > 0.5f);
+        if (!(a > 0 && b > 0)) continue;
+        const double d = std::abs(10 * std::log10(a / b));
+        diff.push_back(d);
+        within += d <= 1.0;
+        const auto xy = groundPoint(whole.meta, r, c, zMid);
+        if (seams.near(xy[0], xy[1], 5)) {
+          ++seamPixels;
+          seamWithin += d <= 1.0;
+        }
       }
-    EXPECT_GT(cells, 0.8 * whole.cols * whole.rows);
-    EXPECT_GE(double(agree) / cells, 0.98) << (band == 2 ? "layover" : "shadow");
-    std::printf("[ measured ] %s mask agreement %.4f of %zu cells\n",
-                band == 2 ? "layover" : "shadow", double(agree) / cells, cells);
+    ASSERT_GT(common, 80000u);  // 200 m x 200 m at 0.5 m x 0.5 m slant: ~91 000
+    EXPECT_LE(gaps, common / 1000) << "pixels of the whole city missing in the mosaic";
+    EXPECT_LE(extra, common / 1000);
+    EXPECT_NEAR(em / ew, 1.0, 0.02) << "energy";
+    std::nth_element(diff.begin(), diff.begin() + diff.size() / 2, diff.end());
+    const double median = diff[diff.size() / 2];
+    EXPECT_LT(median, 0.5);
+    EXPECT_GE(double(shadowAgree) / maskCells, 0.98);
+    EXPECT_GE(double(layoverAgree) / maskCells, 0.98);
+    EXPECT_GE(double(seamWithin) / seamPixels, 0.7);
+    std::printf("[ measured ] %s radar mosaic %d x %d: %zu common pixels, %zu gaps, %zu extra; "
+                "energy ratio %.4f; intensity median |d| %.3f dB, %.4f within 1 dB, seam pixels "
+                "(5 m) %.4f of %zu; shadow %.4f, layover %.4f agree\n",
+                name, m.image.rows, m.image.cols, common, gaps, extra, em / ew, median,
+                double(within) / diff.size(), double(seamWithin) / seamPixels, seamPixels,
+                double(shadowAgree) / maskCells, double(layoverAgree) / maskCells);
   }
 }
 
