@@ -16,6 +16,7 @@ namespace lisar::roughness {
 namespace {
 
 constexpr const char* kStage = "roughness";
+constexpr std::uint64_t kPrefetch = 12;  // points fetched ahead in the per-region gather
 
 // Median of v (reordered); v must not be empty.
 double medianInPlace(std::vector<double>& v) {
@@ -162,59 +163,123 @@ struct PolygonIndex {
 // Region membership in compressed form: members[offsets[r] .. offsets[r+1]) are point indices.
 struct Membership {
   std::vector<std::uint64_t> offsets;
-  std::vector<std::uint32_t> members;
+  detail::BigVector<std::uint32_t> members;
 };
 
-// Counting sort of (region, point) pairs given per point as a single region id (or -1).
-Membership membershipFromIds(const std::vector<std::int32_t>& regionOf, std::size_t regionCount) {
+// Counting sort of (region, point) pairs given per point as a single region id (or -1), in
+// parallel over static chunks of points: each chunk counts its points per region, then writes
+// them at its own offsets, so members are in increasing point order within each region whatever
+// the thread count.
+template <class RegionOf>
+Membership membershipFrom(std::size_t n, RegionOf&& regionOf, std::size_t regionCount,
+                          int threads) {
+  std::size_t chunks = detail::chunkCount(n, threads);
+  while (chunks > 1 && chunks * regionCount > 2 * n + (std::size_t(1) << 20)) chunks /= 2;
+  std::vector<std::uint32_t> counts(chunks * regionCount, 0);  // chunk-major
+  detail::forChunks(n, chunks, threads, [&](std::size_t c, std::size_t b, std::size_t e) {
+    std::uint32_t* count = counts.data() + c * regionCount;
+    for (std::size_t i = b; i < e; ++i) {
+      const std::int64_t r = regionOf(i);
+      if (r >= 0) ++count[r];
+    }
+  });
   Membership m;
   m.offsets.assign(regionCount + 1, 0);
-  for (std::int32_t r : regionOf)
-    if (r >= 0) ++m.offsets[std::size_t(r) + 1];
-  for (std::size_t r = 0; r < regionCount; ++r) m.offsets[r + 1] += m.offsets[r];
-  m.members.resize(m.offsets.back());
-  std::vector<std::uint64_t> cursor(m.offsets.begin(), m.offsets.end() - 1);
-  for (std::uint32_t i = 0; i < regionOf.size(); ++i)
-    if (regionOf[i] >= 0) m.members[cursor[std::size_t(regionOf[i])]++] = i;
+  std::uint64_t pos = 0;
+  for (std::size_t r = 0; r < regionCount; ++r) {
+    m.offsets[r] = pos;
+    for (std::size_t c = 0; c < chunks; ++c) {
+      const std::uint32_t k = counts[c * regionCount + r];
+      counts[c * regionCount + r] = std::uint32_t(pos);  // the chunk's first slot in region r
+      pos += k;
+    }
+  }
+  m.offsets[regionCount] = pos;
+  m.members.resize(pos);
+  detail::forChunks(n, chunks, threads, [&](std::size_t c, std::size_t b, std::size_t e) {
+    std::uint32_t* cursor = counts.data() + c * regionCount;
+    for (std::size_t i = b; i < e; ++i) {
+      const std::int64_t r = regionOf(i);
+      if (r >= 0) m.members[cursor[r]++] = std::uint32_t(i);
+    }
+  });
   return m;
+}
+Membership membershipFromIds(const std::vector<std::int32_t>& regionOf, std::size_t regionCount,
+                             int threads) {
+  return membershipFrom(
+      regionOf.size(), [&](std::size_t i) { return std::int64_t(regionOf[i]); }, regionCount,
+      threads);
 }
 
 // Per point: first-minus-last HAG at the index of a first return whose pulse's last return was
-// found (NaN elsewhere). Pulses are grouped by equal GPS time.
-std::vector<float> firstMinusLast(const PointCloud& cloud, const std::vector<float>& hag,
-                                  RoughnessResult& result) {
+// found (NaN elsewhere). Pulses are grouped by equal GPS time. A file in GPS-time order (as
+// scanners write them) is processed in parallel chunks that start where the GPS time changes;
+// otherwise the points are sorted by time first (stable: ties keep file order).
+using FloatBuffer = detail::BigVector<float>;
+
+FloatBuffer firstMinusLast(const PointCloud& cloud, const FloatBuffer& hag, bool timeSorted,
+                           int threads, RoughnessResult& result) {
   const std::size_t n = cloud.size();
-  std::vector<float> diff(n, std::numeric_limits<float>::quiet_NaN());
-  std::vector<std::uint32_t> order(n);
-  std::iota(order.begin(), order.end(), 0u);
-  if (!std::is_sorted(cloud.gpsTime.begin(), cloud.gpsTime.end()))
-    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-      return cloud.gpsTime[a] < cloud.gpsTime[b];
-    });
+  FloatBuffer diff(n);
+  detail::forChunks(n, detail::chunkCount(n, threads), threads,
+                    [&](std::size_t, std::size_t b, std::size_t e) {
+                      std::fill(diff.begin() + std::ptrdiff_t(b), diff.begin() + std::ptrdiff_t(e),
+                                std::numeric_limits<float>::quiet_NaN());
+                    });
   const auto& rn = cloud.returnNumber;
   const auto& nr = cloud.numberOfReturns;
-  for (std::size_t a = 0; a < n;) {
-    std::size_t b = a + 1;
-    const double t = cloud.gpsTime[order[a]];
-    while (b < n && cloud.gpsTime[order[b]] == t) ++b;
+  const auto& gps = cloud.gpsTime;
+  // The pulse of points at[a .. b): returns the unmatched first returns.
+  auto pulse = [&](auto&& at, std::size_t a, std::size_t b) -> std::uint64_t {
     int firsts = 0, lasts = 0;
     std::uint32_t first = 0, last = 0;
     for (std::size_t k = a; k < b; ++k) {
-      const std::uint32_t i = order[k];
+      const std::uint32_t i = at(k);
       if (rn[i] == 0 || nr[i] == 0 || rn[i] > nr[i]) continue;
       if (rn[i] == 1 && nr[i] > 1) ++firsts, first = i;
       if (rn[i] == nr[i] && nr[i] > 1) ++lasts, last = i;
     }
     if (firsts == 1) {
-      if (lasts == 1 && nr[last] == nr[first])
+      if (lasts == 1 && nr[last] == nr[first]) {
         diff[first] = hag[first] - hag[last];  // NaN when either has no height
-      else
-        ++result.unmatchedPulses;
-    } else if (firsts > 1) {
-      result.unmatchedPulses += std::uint64_t(firsts);  // ambiguous: several pulses, one time
+        return 0;
+      }
+      return 1;
     }
-    a = b;
+    return firsts > 1 ? std::uint64_t(firsts) : 0;  // ambiguous: several pulses, one time
+  };
+  if (!timeSorted) {
+    std::vector<std::uint32_t> order(n);
+    std::iota(order.begin(), order.end(), 0u);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::uint32_t a, std::uint32_t b) { return gps[a] < gps[b]; });
+    auto at = [&](std::size_t k) { return order[k]; };
+    for (std::size_t a = 0; a < n;) {
+      std::size_t b = a + 1;
+      while (b < n && gps[order[b]] == gps[order[a]]) ++b;
+      result.unmatchedPulses += pulse(at, a, b);
+      a = b;
+    }
+    return diff;
   }
+  const std::size_t chunks = detail::chunkCount(n, threads);
+  std::vector<std::uint64_t> unmatched(chunks, 0);
+  auto pulseStart = [&](std::size_t i) {
+    while (i > 0 && i < n && gps[i] == gps[i - 1]) ++i;
+    return i;
+  };
+  detail::forChunks(n, chunks, threads, [&](std::size_t c, std::size_t b, std::size_t e) {
+    auto at = [](std::size_t k) { return std::uint32_t(k); };
+    const std::size_t stop = pulseStart(e);
+    for (std::size_t a = pulseStart(b); a < stop;) {
+      std::size_t next = a + 1;
+      while (next < n && gps[next] == gps[a]) ++next;
+      unmatched[c] += pulse(at, a, next);
+      a = next;
+    }
+  });
+  for (std::uint64_t u : unmatched) result.unmatchedPulses += u;
   return diff;
 }
 
@@ -352,8 +417,20 @@ const char* surfacePointsName(SurfacePoints s) {
   return "all";
 }
 
+namespace {
+// The plane fit; the robust sigma (two selections over the residuals) only when asked for.
+PlaneFit fitPlane(const std::vector<double>& x, const std::vector<double>& y,
+                  const std::vector<double>& h, std::vector<double>* residualsOut, bool robust);
+}  // namespace
+
 PlaneFit fitPlaneResiduals(const std::vector<double>& x, const std::vector<double>& y,
                            const std::vector<double>& h, std::vector<double>* residualsOut) {
+  return fitPlane(x, y, h, residualsOut, true);
+}
+
+namespace {
+PlaneFit fitPlane(const std::vector<double>& x, const std::vector<double>& y,
+                  const std::vector<double>& h, std::vector<double>* residualsOut, bool robust) {
   PlaneFit fit;
   const std::size_t n = h.size();
   if (n == 0) return fit;
@@ -386,22 +463,27 @@ PlaneFit fitPlaneResiduals(const std::vector<double>& x, const std::vector<doubl
     by = (sxx * syh - sxy * sxh) / det;
     fit.parameters = 3;
   }
-  std::vector<double> residuals(n);
+  std::vector<double> local;
+  std::vector<double>& residuals = residualsOut ? *residualsOut : local;
+  residuals.resize(n);
   double ssr = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double r = (h[i] - h0 - mh) - bx * (x[i] - x0 - mx) - by * (y[i] - y0 - my);
     residuals[i] = r;
     ssr += r * r;
   }
-  if (residualsOut) *residualsOut = residuals;
   fit.mean = h0 + mh;
   fit.slopeDeg = std::atan(std::hypot(bx, by)) * 180.0 / std::numbers::pi;
   fit.sigma = n > std::size_t(fit.parameters) ? std::sqrt(ssr / double(n - fit.parameters)) : 0.0;
-  const double med = medianInPlace(residuals);
-  for (double& r : residuals) r = std::abs(r - med);
-  fit.robustSigma = 1.4826 * medianInPlace(residuals);
+  if (robust) {
+    std::vector<double> work = residuals;
+    const double med = medianInPlace(work);
+    for (double& r : work) r = std::abs(r - med);
+    fit.robustSigma = 1.4826 * medianInPlace(work);
+  }
   return fit;
 }
+}  // namespace
 
 namespace {
 
@@ -507,7 +589,8 @@ FacetCells facetCells(const std::vector<double>& x, const std::vector<double>& y
   const double cell = std::max(2.0, std::sqrt(area / 4096.0));
   const int cols = std::max(1, int((maxX - minX) / cell) + 1);
   const int rows = std::max(1, int((maxY - minY) / cell) + 1);
-  std::vector<PlaneSums> grid(std::size_t(cols) * rows);
+  thread_local std::vector<PlaneSums> grid;
+  grid.assign(std::size_t(cols) * rows, PlaneSums{});
   for (std::size_t i = 0; i < h.size(); ++i) {
     const int c = std::min(cols - 1, int((x[i] - minX) / cell));
     const int r = std::min(rows - 1, int((y[i] - minY) / cell));
@@ -657,7 +740,7 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
   if (n == 0) return out;
   std::vector<double> gx, gy, gh, gr;
   // The whole region's plane: mean height and slope (its residuals are the plane's first round).
-  const PlaneFit whole = fitPlaneResiduals(x, y, h, tileM > 0 ? nullptr : &gr);
+  const PlaneFit whole = fitPlane(x, y, h, tileM > 0 ? nullptr : &gr, false);
   out.mean = whole.mean;
   out.slopeDeg = whole.slopeDeg;
   auto finish = [&](const ClippedFit& f, int planes, int envelope) {
@@ -696,7 +779,7 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
                 gx.push_back(x[i]), gy.push_back(y[i]), gh.push_back(h[i]);
                 used.push_back(i);
               }
-              const PlaneFit fit = fitPlaneResiduals(gx, gy, gh, &gr);
+              const PlaneFit fit = fitPlane(gx, gy, gh, &gr, false);
               residuals.insert(residuals.end(), gr.begin(), gr.end());
               parameters += fit.parameters;
               ++tiles;
@@ -713,13 +796,12 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
                       std::vector<std::uint32_t>& used, std::vector<double>& residuals) {
     used = active;
     if (round == 0) {  // the whole region's fit above (no copy)
-      residuals = gr;
+      residuals.swap(gr);
       return whole.parameters;
     }
     gx.clear(), gy.clear(), gh.clear();
     for (std::uint32_t i : active) gx.push_back(x[i]), gy.push_back(y[i]), gh.push_back(h[i]);
-    const PlaneFit fit = fitPlaneResiduals(gx, gy, gh, &residuals);
-    return fit.parameters;
+    return fitPlane(gx, gy, gh, &residuals, false).parameters;
   };
   const ClippedFit plane = fitWithClipping(n, clipSigmas, planeFit);
   finish(plane, 1, 0);
@@ -732,7 +814,8 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
   // roughness itself). Tried only when the plane leaves structure that local planes do not: its
   // residual variance is more than twice the median variance of ~2 m cell planes (a rough but
   // flat surface stays near 1; a pitched roof is hundreds).
-  std::vector<double> lx(n), ly(n);
+  thread_local std::vector<double> lx, ly;
+  lx.resize(n), ly.resize(n);
   for (std::size_t i = 0; i < n; ++i) lx[i] = x[i] - x[0], ly[i] = y[i] - y[0];
   const FacetCells cells = facetCells(lx, ly, h);
   const double planeVariance = plane.dof > 0 ? plane.ssr / plane.dof : 0.0;
@@ -781,99 +864,135 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
   const double hToM = cloud.crs.horizontalToMetre(), vToM = cloud.crs.verticalToMetre();
   result.hToMetre = hToM;
 
+  // One parallel scan: finite coordinates, the extent, malformed return numbers, GPS-time
+  // order and range; per static chunk, combined in chunk order (thread-count independent).
+  const bool returns = cloud.hasReturns(), hasGps = cloud.hasGpsTime();
+  struct Scan {
+    Extent extent;
+    std::size_t firstBad = std::numeric_limits<std::size_t>::max();
+    std::uint64_t badReturns = 0;
+    double tMin = INFINITY, tMax = -INFINITY;
+    bool sorted = true;
+  };
+  const std::size_t chunks = detail::chunkCount(n, threads);
+  std::vector<Scan> scans(chunks);
+  detail::forChunks(n, chunks, threads, [&](std::size_t c, std::size_t b, std::size_t e) {
+    Scan& sc = scans[c];
+    for (std::size_t i = b; i < e; ++i) {
+      const double x = cloud.x[i], y = cloud.y[i];
+      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(cloud.z[i])) {
+        sc.firstBad = std::min(sc.firstBad, i);
+        break;
+      }
+      sc.extent.minX = std::min(sc.extent.minX, x), sc.extent.maxX = std::max(sc.extent.maxX, x);
+      sc.extent.minY = std::min(sc.extent.minY, y), sc.extent.maxY = std::max(sc.extent.maxY, y);
+    }
+    if (returns)
+      for (std::size_t i = b; i < e; ++i) {
+        const auto rn = cloud.returnNumber[i], nr = cloud.numberOfReturns[i];
+        sc.badReturns += rn == 0 || nr == 0 || rn > nr;
+      }
+    if (hasGps)
+      for (std::size_t i = b; i < e; ++i) {
+        const double t = cloud.gpsTime[i];
+        sc.tMin = std::min(sc.tMin, t), sc.tMax = std::max(sc.tMax, t);
+        if (i > 0 && t < cloud.gpsTime[i - 1]) sc.sorted = false;
+      }
+  });
   Extent extent;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double x = cloud.x[i], y = cloud.y[i];
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(cloud.z[i]))
-      throw Error(concat(kStage, ": point ", i, ": non-finite coordinate (", x, ", ", y, ", ",
-                         cloud.z[i], ")"));
-    extent.minX = std::min(extent.minX, x), extent.maxX = std::max(extent.maxX, x);
-    extent.minY = std::min(extent.minY, y), extent.maxY = std::max(extent.maxY, y);
+  double tMin = INFINITY, tMax = -INFINITY;
+  bool timeSorted = true;
+  for (const Scan& sc : scans) {
+    if (sc.firstBad < n) {
+      const std::size_t i = sc.firstBad;
+      throw Error(concat(kStage, ": point ", i, ": non-finite coordinate (", cloud.x[i], ", ",
+                         cloud.y[i], ", ", cloud.z[i], ")"));
+    }
+    extent.minX = std::min(extent.minX, sc.extent.minX);
+    extent.maxX = std::max(extent.maxX, sc.extent.maxX);
+    extent.minY = std::min(extent.minY, sc.extent.minY);
+    extent.maxY = std::max(extent.maxY, sc.extent.maxY);
+    result.badReturnNumbers += sc.badReturns;
+    tMin = std::min(tMin, sc.tMin), tMax = std::max(tMax, sc.tMax);
+    timeSorted = timeSorted && sc.sorted;
   }
 
   // Height above ground, metres.
-  std::vector<float> hag(n);
+  FloatBuffer hag(n);  // every element written below
+  std::vector<std::uint64_t> noHeight(chunks, 0);
   if (dtm) {
     if (!dtm->crsWkt.empty() && !cloud.crs.empty() && !sameCrs(dtm->crsWkt, cloud.crs.wkt()))
       throw Error(concat(kStage, ": the DTM's CRS differs from the point cloud's (",
                          cloud.crs.name(), "); resample the DTM into the cloud's CRS"));
     result.heightSource = "dtm";
-    detail::parallelFor(n, threads, 1 << 16, [&](std::size_t b, std::size_t e, int) {
+    detail::forChunks(n, chunks, threads, [&](std::size_t c, std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
         const auto ground = sampleBilinear(*dtm, cloud.x[i], cloud.y[i]);
         hag[i] = ground ? float((cloud.z[i] - *ground) * vToM)
                         : std::numeric_limits<float>::quiet_NaN();
+        noHeight[c] += !ground;
       }
     });
   } else if (const ExtraDimension* extra = cloud.findExtra("HeightAboveGround")) {
     result.heightSource = "HeightAboveGround";
-    for (std::size_t i = 0; i < n; ++i) {
-      const double v = extra->values[i];
-      hag[i] = (extra->noData && v == *extra->noData) || !std::isfinite(v)
-                   ? std::numeric_limits<float>::quiet_NaN()
-                   : float(v);
-    }
+    detail::forChunks(n, chunks, threads, [&](std::size_t c, std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        const double v = extra->values[i];
+        const bool none = (extra->noData && v == *extra->noData) || !std::isfinite(v);
+        hag[i] = none ? std::numeric_limits<float>::quiet_NaN() : float(v);
+        noHeight[c] += none;
+      }
+    });
   } else {
     throw Error(concat(kStage, ": no height above ground: give a DTM (--dtm) or a cloud"
                                " normalized by `lisar normalize` (HeightAboveGround)"));
   }
-  for (float h : hag)
-    if (std::isnan(h)) ++result.pointsWithoutHeight;
+  for (std::uint64_t k : noHeight) result.pointsWithoutHeight += k;
 
   // Returns and pulses.
-  result.returnsAvailable = cloud.hasReturns();
-  if (result.returnsAvailable) {
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto rn = cloud.returnNumber[i], nr = cloud.numberOfReturns[i];
-      if (rn == 0 || nr == 0 || rn > nr) ++result.badReturnNumbers;
-    }
-  }
-  std::vector<float> flDiff;
+  result.returnsAvailable = returns;
+  FloatBuffer flDiff;
   if (!result.returnsAvailable) {
     result.firstLastNote = "the cloud has no return numbers";
-  } else if (!cloud.hasGpsTime()) {
+  } else if (!hasGps) {
     result.firstLastNote = "the cloud has no GPS times";
+  } else if (n > 1 && tMin == tMax) {
+    result.firstLastNote = "every GPS time is the same: pulses cannot be told apart";
   } else {
-    const auto [lo, hi] = std::minmax_element(cloud.gpsTime.begin(), cloud.gpsTime.end());
-    if (n > 1 && *lo == *hi) {
-      result.firstLastNote = "every GPS time is the same: pulses cannot be told apart";
-    } else {
-      flDiff = firstMinusLast(cloud, hag, result);
-      result.firstLastAvailable = true;
-    }
+    flDiff = firstMinusLast(cloud, hag, timeSorted, threads, result);
+    result.firstLastAvailable = true;
   }
 
   // Regions and membership.
   Membership membership;
-  const std::vector<std::int32_t>* none = nullptr;
-  (void)none;
   if (options.regions.kind == RegionKind::Grid) {
     const double cell = options.regions.gridSizeM / hToM;
     Raster<std::int32_t> grid = makeGrid(extent, cell, concat("grid:", options.regions.gridSizeM),
                                          options.regions.gridSizeM, options.maxRasterCells);
     const double ox = grid.transform.t[0], oy = grid.transform.t[3], inv = 1.0 / cell;
-    std::vector<std::int32_t> cellOf(n);
-    detail::parallelFor(n, threads, 1 << 16, [&](std::size_t b, std::size_t e, int) {
-      for (std::size_t i = b; i < e; ++i) {
-        const int c = cellIndex(cloud.x[i], ox, inv, grid.cols);
-        const int r = cellIndex(oy - cloud.y[i], 0.0, inv, grid.rows);
-        cellOf[i] = r * grid.cols + c;
-      }
-    });
-    // Non-empty cells become regions, row-major.
-    for (std::int32_t c : cellOf) grid.values[std::size_t(c)] = 0;
+    // Membership per cell (the cell computed in both passes of the counting sort: cheaper than
+    // storing it); the non-empty cells become the regions, row-major.
+    membership = membershipFrom(
+        n,
+        [&](std::size_t i) {
+          const int c = cellIndex(cloud.x[i], ox, inv, grid.cols);
+          const int r = cellIndex(oy - cloud.y[i], 0.0, inv, grid.rows);
+          return std::int64_t(r) * grid.cols + c;
+        },
+        grid.values.size(), threads);
+    std::vector<std::uint64_t> offsets{0};
     std::int32_t next = 0;
     for (std::size_t c = 0; c < grid.values.size(); ++c) {
-      if (grid.values[c] < 0) continue;
+      if (membership.offsets[c + 1] == membership.offsets[c]) continue;
       grid.values[c] = next++;
+      offsets.push_back(membership.offsets[c + 1]);
       Region region;
       region.gridCol = int(c % std::size_t(grid.cols));
       region.gridRow = int(c / std::size_t(grid.cols));
       region.id = concat(region.gridCol, "_", region.gridRow);
       result.regions.push_back(std::move(region));
     }
-    for (auto& c : cellOf) c = grid.values[std::size_t(c)];
-    membership = membershipFromIds(cellOf, result.regions.size());
+    membership.offsets.swap(offsets);
     result.regionRaster = std::move(grid);
   } else if (options.regions.kind == RegionKind::Classes) {
     if (!cloud.hasClassification())
@@ -892,7 +1011,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
     }
     std::vector<std::int32_t> regionOf(n);
     for (std::size_t i = 0; i < n; ++i) regionOf[i] = regionOfClass[cloud.classification[i]];
-    membership = membershipFromIds(regionOf, result.regions.size());
+    membership = membershipFromIds(regionOf, result.regions.size(), threads);
     // Raster: the most frequent class among each cell's surface points (first returns).
     const double cell = options.rasterCellM / hToM;
     Raster<std::int32_t> grid = makeGrid(extent, cell, concat("--cell ", options.rasterCellM),
@@ -945,7 +1064,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
         regionOf[i] = grid.at(int(fc), int(fr));
       }
     });
-    membership = membershipFromIds(regionOf, result.regions.size());
+    membership = membershipFromIds(regionOf, result.regions.size(), threads);
     result.regionRaster = std::move(grid);
   } else {
     result.regions = options.polygons;
@@ -991,7 +1110,6 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
 
   // Per-region statistics.
   result.stats.resize(result.regions.size());
-  const bool returns = result.returnsAvailable;
   struct Scratch {
     std::vector<double> x, y, h, firstH, fx, fy;
     std::vector<std::pair<std::uint64_t, std::size_t>> cells;
@@ -1005,8 +1123,18 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
       RegionStats& st = result.stats[r];
       s.x.clear(), s.y.clear(), s.h.clear(), s.firstH.clear(), s.fx.clear(), s.fy.clear();
       double flSum = 0, flMax = -INFINITY;
-      for (std::uint64_t k = membership.offsets[r]; k < membership.offsets[r + 1]; ++k) {
+      const std::uint64_t kEnd = membership.offsets[r + 1];
+      for (std::uint64_t k = membership.offsets[r]; k < kEnd; ++k) {
         const std::uint32_t i = membership.members[k];
+        // The members are scattered over the cloud: fetch a few points ahead (memory latency,
+        // not arithmetic, bounds this loop).
+        if (k + kPrefetch < kEnd) {
+          const std::uint32_t j = membership.members[k + kPrefetch];
+          __builtin_prefetch(&cloud.x[j]), __builtin_prefetch(&cloud.y[j]);
+          __builtin_prefetch(&hag[j]);
+          if (returns)
+            __builtin_prefetch(&cloud.returnNumber[j]), __builtin_prefetch(&cloud.numberOfReturns[j]);
+        }
         ++st.points;
         const bool hasHeight = !std::isnan(hag[i]);
         if (hasHeight) ++st.heightPoints;

@@ -624,3 +624,80 @@ TEST(RoughnessRegions, LasClassesAreRegions) {
 
 }  // namespace
 }  // namespace lisar::roughness
+
+namespace lisar::roughness {
+namespace {
+
+// Every statistic is independent of the thread count (static chunks combined in order, regions
+// computed independently): 400,000 points in GPS-time order with two-return pulses, and the
+// same cloud shuffled (the sorted-by-time path), at 1, 2 and 5 threads.
+TEST(RoughnessEstimate, ResultsIndependentOfThreadCount) {
+  PointCloud cloud;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 200.0);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  const std::size_t n = 400000;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool second = i > 0 && cloud.numberOfReturns[i - 1] == 2 && cloud.returnNumber[i - 1] == 1;
+    const double x = second ? cloud.x[i - 1] : 513000.0 + u(rng);
+    const double y = second ? cloud.y[i - 1] : 5403000.0 + u(rng);
+    cloud.x.push_back(x);
+    cloud.y.push_back(y);
+    // A gable roof in one corner, trees (two returns) elsewhere, a rough lawn.
+    const double roof = x < 513020 && y < 5403020 ? 8.0 - 0.7 * std::abs(x - 513010.0) : 0.0;
+    cloud.z.push_back(250.0 + roof + noise(rng) + (second ? -2.0 : 0.0));
+    cloud.returnNumber.push_back(second ? 2 : 1);
+    cloud.numberOfReturns.push_back(second ? 2 : (x > 513100 && rng() % 2 == 0 ? 2 : 1));
+    cloud.gpsTime.push_back(second ? cloud.gpsTime.back() : double(i) * 1e-5);
+  }
+  RasterF dtm(210, 210, 250.0f);
+  dtm.transform = GeoTransform::northUp(513000.0 - 5, 5403000.0 + 205, 1.0);
+  PointCloud shuffled = cloud;
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::shuffle(order.begin(), order.end(), rng);
+  for (std::size_t k = 0; k < n; ++k) {
+    shuffled.x[k] = cloud.x[order[k]], shuffled.y[k] = cloud.y[order[k]];
+    shuffled.z[k] = cloud.z[order[k]], shuffled.gpsTime[k] = cloud.gpsTime[order[k]];
+    shuffled.returnNumber[k] = cloud.returnNumber[order[k]];
+    shuffled.numberOfReturns[k] = cloud.numberOfReturns[order[k]];
+  }
+  for (const PointCloud* c : {&cloud, &shuffled}) {
+    std::vector<RoughnessResult> results;
+    for (int threads : {1, 2, 5}) {
+      EstimateOptions o = gridOptions(20.0);
+      o.threads = threads;
+      results.push_back(estimateRoughness(*c, &dtm, o));
+    }
+    const RoughnessResult& a = results[0];
+    EXPECT_GT(a.stats.size(), 90u);
+    EXPECT_TRUE(a.firstLastAvailable);
+    for (std::size_t k = 1; k < results.size(); ++k) {
+      const RoughnessResult& b = results[k];
+      ASSERT_EQ(a.stats.size(), b.stats.size());
+      EXPECT_EQ(a.unmatchedPulses, b.unmatchedPulses);
+      EXPECT_EQ(a.pointsWithoutHeight, b.pointsWithoutHeight);
+      for (std::size_t r = 0; r < a.stats.size(); ++r) {
+        const RegionStats &x = a.stats[r], &y = b.stats[r];
+        EXPECT_EQ(a.regions[r].id, b.regions[r].id);
+        EXPECT_EQ(x.points, y.points);
+        EXPECT_EQ(x.surfacePoints, y.surfacePoints);
+        EXPECT_EQ(x.clippedPoints, y.clippedPoints);
+        EXPECT_EQ(x.matchedPulses, y.matchedPulses);
+        EXPECT_EQ(x.detrendPlanes, y.detrendPlanes);
+        // Bitwise equal (NaN equal to NaN).
+        for (auto [p, q] : {std::pair{x.sigmaH, y.sigmaH}, {x.sigmaHRobust, y.sigmaHRobust},
+                            {x.firstLastMean, y.firstLastMean}, {x.canopyHeight, y.canopyHeight},
+                            {x.multiReturnShare, y.multiReturnShare}})
+          EXPECT_TRUE(p == q || (std::isnan(p) && std::isnan(q))) << r << ": " << p << " " << q;
+      }
+    }
+    // The roof cell got its two facets.
+    EXPECT_TRUE(std::any_of(a.stats.begin(), a.stats.end(), [](const RegionStats& st) {
+      return st.envelope == 1 && st.detrendPlanes == 2;
+    }));
+  }
+}
+
+}  // namespace
+}  // namespace lisar::roughness
