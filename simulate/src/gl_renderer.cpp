@@ -799,8 +799,10 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
         }
       }
       if (!(hi >= lo)) continue;
-      const int i0 = int(std::max(0.0, std::floor(lo) - 1));
-      const int i1 = int(std::min(double(tw - 1), std::ceil(hi) + 1));
+      const double first = std::max(0.0, std::floor(lo) - 1);
+      const double last = std::min(double(tw - 1), std::ceil(hi) + 1);
+      if (first > last) continue;  // this row's span lies beside the tile
+      const int i0 = int(first), i1 = int(last);
       const std::uint16_t* row = acc_.openPrefix.data() + std::size_t(j) * stride;
       if (row[i1 + 1] != row[i0]) return 1;
     }
