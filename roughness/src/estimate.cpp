@@ -577,13 +577,15 @@ struct FacetCells {
   double cellVariance = kNaN;  // median residual variance of the cell planes
   std::size_t occupied = 0;     // cells with points: about the independent samples of the surface
 };
-FacetCells facetCells(const std::vector<double>& x, const std::vector<double>& y,
-                      const std::vector<double>& h) {
+// Coordinates relative to (x0, y0).
+FacetCells facetCells(const std::vector<double>& xa, const std::vector<double>& ya,
+                      const std::vector<double>& h, double x0, double y0) {
   FacetCells out;
   double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
   for (std::size_t i = 0; i < h.size(); ++i) {
-    minX = std::min(minX, x[i]), maxX = std::max(maxX, x[i]);
-    minY = std::min(minY, y[i]), maxY = std::max(maxY, y[i]);
+    const double x = xa[i] - x0, y = ya[i] - y0;
+    minX = std::min(minX, x), maxX = std::max(maxX, x);
+    minY = std::min(minY, y), maxY = std::max(maxY, y);
   }
   const double area = (maxX - minX) * (maxY - minY);
   const double cell = std::max(2.0, std::sqrt(area / 4096.0));
@@ -592,9 +594,10 @@ FacetCells facetCells(const std::vector<double>& x, const std::vector<double>& y
   thread_local std::vector<PlaneSums> grid;
   grid.assign(std::size_t(cols) * rows, PlaneSums{});
   for (std::size_t i = 0; i < h.size(); ++i) {
-    const int c = std::min(cols - 1, int((x[i] - minX) / cell));
-    const int r = std::min(rows - 1, int((y[i] - minY) / cell));
-    grid[std::size_t(r) * cols + c].add(x[i], y[i], h[i]);
+    const double x = xa[i] - x0, y = ya[i] - y0;
+    const int c = std::min(cols - 1, int((x - minX) / cell));
+    const int r = std::min(rows - 1, int((y - minY) / cell));
+    grid[std::size_t(r) * cols + c].add(x, y, h[i]);
   }
   std::vector<double> variance;
   for (const PlaneSums& s : grid) {
@@ -814,12 +817,11 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
   // roughness itself). Tried only when the plane leaves structure that local planes do not: its
   // residual variance is more than twice the median variance of ~2 m cell planes (a rough but
   // flat surface stays near 1; a pitched roof is hundreds).
-  thread_local std::vector<double> lx, ly;
-  lx.resize(n), ly.resize(n);
-  for (std::size_t i = 0; i < n; ++i) lx[i] = x[i] - x[0], ly[i] = y[i] - y[0];
-  const FacetCells cells = facetCells(lx, ly, h);
+  const FacetCells cells = facetCells(x, y, h, x[0], y[0]);
   const double planeVariance = plane.dof > 0 ? plane.ssr / plane.dof : 0.0;
   if (!(cells.cellVariance >= 0) || !(planeVariance > 2.0 * cells.cellVariance)) return out;
+  std::vector<double> lx(n), ly(n);
+  for (std::size_t i = 0; i < n; ++i) lx[i] = x[i] - x[0], ly[i] = y[i] - y[0];
   const double samples = double(std::min<std::size_t>(n, cells.occupied));
   // The loss over every point: a clipped point counts as a residual at the clipping limit (a
   // model must not win by calling the surface it misfits outliers).
@@ -1116,6 +1118,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
   };
   std::vector<Scratch> scratch(threads);
   const double noise2 = options.rangeNoiseM * options.rangeNoiseM;
+  const bool firstAreSurface = returns && options.surface == SurfacePoints::First;
   detail::parallelFor(result.regions.size(), threads, 64, [&](std::size_t b, std::size_t e,
                                                                int worker) {
     Scratch& s = scratch[worker];
@@ -1162,7 +1165,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
               flMax = std::max(flMax, double(flDiff[i]));
             }
           }
-          if (hasHeight) {
+          if (hasHeight && !firstAreSurface) {
             s.firstH.push_back(hag[i]);
             s.fx.push_back(cloud.x[i] * hToM);
             s.fy.push_back(cloud.y[i] * hToM);
@@ -1190,8 +1193,12 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
       if (returns && st.pulses >= options.minPoints) {
         st.multiReturnShare = double(st.multiPulses) / double(st.pulses);
         st.vegetated = st.multiReturnShare >= options.vegetationShare;
-        if (st.vegetated && !s.firstH.empty()) {
-          const CanopySurface canopy = canopySurface(s.fx, s.fy, s.firstH, options, s.cells);
+        // With surface = First the first returns with a height are the surface points.
+        std::vector<double>& firstH = firstAreSurface ? s.h : s.firstH;
+        if (st.vegetated && !firstH.empty()) {
+          const CanopySurface canopy = canopySurface(firstAreSurface ? s.x : s.fx,
+                                                     firstAreSurface ? s.y : s.fy, firstH,
+                                                     options, s.cells);
           if (canopy.cells >= options.minPoints && options.surface == SurfacePoints::First) {
             st.canopySurface = true;
             st.sigmaH = canopy.sigma;
@@ -1200,7 +1207,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
           }
           st.canopyHeight = canopy.cells > 0
                                 ? canopy.height
-                                : percentileInPlace(s.firstH, options.canopyPercentile);
+                                : percentileInPlace(firstH, options.canopyPercentile);
         }
       }
       if (result.firstLastAvailable && st.matchedPulses > 0) {
