@@ -44,6 +44,7 @@ lisar::SmrfOptions gSmrf;  // from the command line (defaults: the library's)
 int gThreads = 0;
 std::pair<std::size_t, std::string> gTiled;  // --write-tiled
 bool gStream = true;
+std::vector<double> gTrims;  // --trim T (repeatable): second-pass experiments
 
 double cpuSeconds() {
   rusage u{};
@@ -106,6 +107,21 @@ void printNegatives(const char* scene, const lisar::PointCloud& c,
   std::printf("%s: %zu of %zu non-ground points with HAG < -0.2 m (%.3f%%); %zu points nodata\n",
               scene, negative, nonGround, 100.0 * negative / std::max<std::size_t>(nonGround, 1),
               nodata);
+  // Where they are: by class, and by return (last/only or not).
+  std::map<int, std::pair<std::size_t, std::size_t>> byClass;  // class -> (negative, all)
+  std::size_t lastOrOnly = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (ref[i] || hag->values[i] == lisar::kHeightAboveGroundNodata) continue;
+    auto& e = byClass[c.classification.empty() ? -1 : c.classification[i]];
+    ++e.second;
+    if (hag->values[i] < -0.2) {
+      ++e.first;
+      if (c.hasReturns() && c.returnNumber[i] == c.numberOfReturns[i]) ++lastOrOnly;
+    }
+  }
+  std::printf("  by class (negative / non-ground):");
+  for (const auto& [k, e] : byClass) std::printf(" %d: %zu/%zu", k, e.first, e.second);
+  std::printf("; last or only returns among the negatives: %zu\n", lastOrOnly);
 }
 
 lisar::PointCloud crop(const lisar::PointCloud& c, std::size_t target) {
@@ -286,36 +302,82 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
   // Meadow and crop carry no class-2 truth points (their points are low vegetation), so the
   // DTM there is what the filter accepted; the mound (6 m, 37-degree flanks) is in meadows.
   const double originX = city.options().originE, originY = city.options().originN;
-  std::map<std::string, std::pair<double, std::size_t>> errors;
-  std::size_t missing = 0;
-  for (int r = 0; r < dtm.rows; ++r)
-    for (int col = 0; col < dtm.cols; ++col) {
-      const double cx = dtm.transform.worldX(col + 0.5, r + 0.5) - originX;
-      const double cy = dtm.transform.worldY(col + 0.5, r + 0.5) - originY;
-      if (cx < 0.5 || cy < 0.5 || cx > extent - 0.5 || cy > extent - 0.5) continue;
-      const float v = dtm.at(col, r);
-      if (dtm.isNodata(v)) {
-        ++missing;
-        continue;
-      }
-      double truth = 0;
-      for (int j = 0; j < 4; ++j)
-        for (int i = 0; i < 4; ++i)
-          truth += city.terrainHeight(cx + (i - 1.5) * dtm.transform.cellWidth() / 4,
-                                      cy + (j - 1.5) * dtm.transform.cellWidth() / 4);
-      truth /= 16;
-      const std::string& kind = city.region(city.regionAt(cx, cy)).className;
-      const bool open = kind == "road" || kind == "ground" || kind == "water";
-      for (const std::string& key : {kind, std::string(open ? "OPEN (road+ground+water)" : "")})
-        if (!key.empty()) {
-          errors[key].first += (v - truth) * (v - truth);
-          ++errors[key].second;
+  auto rmseByLandUse = [&](const lisar::RasterF& d, std::size_t* nodata) {
+    std::map<std::string, std::pair<double, std::size_t>> errors;
+    std::size_t missing = 0;
+    for (int r = 0; r < d.rows; ++r)
+      for (int col = 0; col < d.cols; ++col) {
+        const double cx = d.transform.worldX(col + 0.5, r + 0.5) - originX;
+        const double cy = d.transform.worldY(col + 0.5, r + 0.5) - originY;
+        if (cx < 0.5 || cy < 0.5 || cx > extent - 0.5 || cy > extent - 0.5) continue;
+        const float v = d.at(col, r);
+        if (d.isNodata(v)) {
+          ++missing;
+          continue;
         }
-    }
+        double truth = 0;
+        for (int j = 0; j < 4; ++j)
+          for (int i = 0; i < 4; ++i)
+            truth += city.terrainHeight(cx + (i - 1.5) * d.transform.cellWidth() / 4,
+                                        cy + (j - 1.5) * d.transform.cellWidth() / 4);
+        truth /= 16;
+        const std::string& kind = city.region(city.regionAt(cx, cy)).className;
+        const bool open = kind == "road" || kind == "ground" || kind == "water";
+        for (const std::string& key : {kind, std::string(open ? "OPEN (road+ground+water)" : "")})
+          if (!key.empty()) {
+            errors[key].first += (v - truth) * (v - truth);
+            ++errors[key].second;
+          }
+      }
+    if (nodata) *nodata = missing;
+    return errors;
+  };
+  std::size_t missing = 0;
+  const auto errors = rmseByLandUse(dtm, &missing);
   std::printf("\nDTM (smrf ground, 1 m, cell mean, TIN-filled) RMSE vs truth; %zu cells nodata\n\n"
               "| land use | RMSE m | cells |\n| --- | --- | --- |\n", missing);
   for (const auto& [kind, e] : errors)
     std::printf("| %s | %.3f | %zu |\n", kind.c_str(), std::sqrt(e.first / e.second), e.second);
+  // Experiments (--trim T..., --trim lowest): a second pass against the DTM: SMRF ground points
+  // more than T m above the first DTM are dropped from the ground and the DTM is rebuilt (the
+  // Type I/II columns count them as rejected); "lowest": the cell value is the lowest point.
+  if (!gTrims.empty()) {
+    std::printf("\n| second pass: drop ground > T above DTM | Type I | Type II | total | RMSE open | "
+                "RMSE buildings | RMSE low veg | HAG < -0.2 (truth non-ground) |\n"
+                "| --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    const std::vector<double> hag0 = cloud.findExtra("HeightAboveGround")->values;
+    for (double t : gTrims) {
+      // t = NaN: no trimming, the DTM's cell value is the lowest ground point instead.
+      std::vector<std::uint8_t> g2 = ground;
+      lisar::DtmOptions dopt;
+      if (std::isnan(t))
+        dopt.cellValue = lisar::DtmCellValue::Lowest;
+      else
+        for (std::size_t i = 0; i < cloud.size(); ++i)
+          if (g2[i] && hag0[i] != lisar::kHeightAboveGroundNodata && hag0[i] > t) g2[i] = 0;
+      const lisar::RasterF d2 = lisar::buildDtm(cloud, dopt, &g2);
+      lisar::PointCloud c2;
+      c2.x = cloud.x, c2.y = cloud.y, c2.z = cloud.z, c2.crs = cloud.crs;
+      lisar::normalizeHeights(c2, d2, no);
+      const auto& h2 = c2.findExtra("HeightAboveGround")->values;
+      std::size_t nonGround = 0, negative = 0;
+      for (std::size_t i = 0; i < cloud.size(); ++i)
+        if (!ref[i] && h2[i] != lisar::kHeightAboveGroundNodata) {
+          ++nonGround;
+          negative += h2[i] < -0.2;
+        }
+      const auto e2 = rmseByLandUse(d2, nullptr);
+      auto rm = [&](const char* k) {
+        const auto it = e2.find(k);
+        return it == e2.end() ? NAN : std::sqrt(it->second.first / it->second.second);
+      };
+      const lisar::GroundErrors ge = lisar::compareGround(ref, g2);
+      std::printf("| %.2f m | %.2f%% | %.2f%% | %.2f%% | %.3f | %.3f | %.3f | %.3f%% |\n", t,
+                  100 * ge.typeI(), 100 * ge.typeII(), 100 * ge.total(),
+                  rm("OPEN (road+ground+water)"), rm("building"), rm("low_vegetation"),
+                  100.0 * negative / std::max<std::size_t>(nonGround, 1));
+    }
+  }
   std::vector<std::uint8_t> byFilter(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) byFilter[i] = ground[i];
   printNegatives("city normalize, non-ground by the truth", cloud, ref);
@@ -393,6 +455,10 @@ int main(int argc, char** argv) {
     else if (a == "--smrf-square") gSmrf.squareWindows = true;
     else if (a == "--threads") gThreads = std::stoi(next());
     else if (a == "--no-stream") gStream = false;
+    else if (a == "--trim") {
+      const std::string v = next();
+      gTrims.push_back(v == "lowest" ? NAN : std::stod(v));
+    }
     else if (a == "--write-tiled") {
       tiledPoints = std::size_t(std::stod(next()));
       tiledPath = next();
