@@ -91,8 +91,11 @@ void SmrfRaster::addMinimum(const PointCloud& c, const std::vector<std::uint8_t>
   bool any = false;
   for (std::size_t i = 0; i < n; ++i) {
     if (!usable(c, cand, i)) continue;
-    const auto ci = std::int64_t(std::floor(c.x[i] / cellNative_));
-    const auto ri = std::int64_t(std::floor(c.y[i] / cellNative_));
+    const double fc = std::floor(c.x[i] / cellNative_), fr = std::floor(c.y[i] / cellNative_);
+    if (!(std::fabs(fc) < 1e15 && std::fabs(fr) < 1e15))  // int64 cells, exact in double
+      throw Error(concat("smrf: a point at (", c.x[i], ", ", c.y[i],
+                         ") is too far from the origin for a ", o_.cell, " m cell"));
+    const auto ci = std::int64_t(fc), ri = std::int64_t(fr);
     c0 = std::min(c0, ci), c1 = std::max(c1, ci), r0 = std::min(r0, ri), r1 = std::max(r1, ri);
     any = true;
   }
