@@ -6,6 +6,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -35,7 +36,16 @@ std::string slurp(const fs::path& p) {
 // The scene of every run: no speckle, so that whole and tiled SAR images compare pixel by pixel
 // (ground: auto, i.e. the synthetic cloud's own classes; SMRF depends on the extent it sees
 // even far from any seam, see docs/notes/issue-9.md).
-json cityScene() { return {{"sensor", {{"speckle", false}}}}; }
+// The city mesh within 0.1 m (default 0.5 m): the greedy TIN's insertion order depends on the
+// extent it sees, so with a loose bound a tile's mesh differs from the whole city's in the core
+// and single SAR cells differ by a median 0.28 dB; within 0.1 m, 0.05 dB (docs/notes/issue-9.md).
+// LISAR_BATCH_TEST_SCENE (JSON, merged in): for manual experiments only, e.g. the default bound
+// '{"mesh": {"max_error": 0.5}}'.
+json cityScene() {
+  json scene = {{"sensor", {{"speckle", false}}}, {"mesh", {{"max_error", 0.1}}}};
+  if (const char* extra = std::getenv("LISAR_BATCH_TEST_SCENE")) scene.merge_patch(json::parse(extra));
+  return scene;
+}
 
 // A single-node Slurm (scripts/slurm-start.sh) runs the array and the dependent mosaic job.
 bool slurmUp(std::string* why) {
@@ -286,10 +296,14 @@ TEST_F(BatchCity, GeocodedBackscatterAndMasksMatchTheWholeCityOnTheSameRadarLatt
     Agreement db = compare(wholeDb, mosaicDb, 1.0, seams, 5);
     EXPECT_GT(db.cells, 0.7 * wholeDb.cols * wholeDb.rows);
     const double median = db.median();
-    // Cell by cell the renderer's sensor-view samples start at each mesh's own edge and the
-    // greedy TIN of a tile is not the whole city's, so single cells differ (no bias); 5 x 5 m
-    // blocks (mean linear power) agree closely.
-    EXPECT_LT(median, 0.5) << "median |d dB| per cell";
+    // The sensor-view samples sit on the radar lattice in every tile; what is left is the
+    // greedy TIN of a tile, which is not the whole city's (within 0.1 m of the DSM both), so
+    // single cells differ a little (no bias); 5 x 5 m blocks (mean linear power) less.
+    // Measured (2x2 / 3x3): median 0.051 / 0.057 dB, 97.1 / 97.0 % within 1 dB, seams 99.6 /
+    // 97.2 %; blocks median 0.026 / 0.029 dB, p90 0.093 / 0.102 dB, seam blocks 100 %.
+    EXPECT_LT(median, 0.1) << "median |d dB| per cell";
+    EXPECT_GE(db.share(), 0.95);
+    EXPECT_GE(db.seamShare(), 0.95);
     ASSERT_EQ(wholeDb.cols, mosaicDb.cols);
     ASSERT_EQ(wholeDb.rows, mosaicDb.rows);
     ASSERT_EQ(wholeDb.transform.t, mosaicDb.transform.t);
@@ -319,9 +333,9 @@ TEST_F(BatchCity, GeocodedBackscatterAndMasksMatchTheWholeCityOnTheSameRadarLatt
     std::sort(blockDiff.begin(), blockDiff.end());
     const double blockMedian = blockDiff[blockDiff.size() / 2];
     const double blockP90 = blockDiff[blockDiff.size() * 9 / 10];
-    EXPECT_LT(blockMedian, 0.25);
-    EXPECT_LT(blockP90, 1.0);
-    EXPECT_GE(double(seamBlocksWithin) / seamBlocks, 0.85)
+    EXPECT_LT(blockMedian, 0.05);
+    EXPECT_LT(blockP90, 0.2);
+    EXPECT_GE(double(seamBlocksWithin) / seamBlocks, 0.99)
         << seamBlocksWithin << " of " << seamBlocks;
     std::printf("[ measured ] %s backscatter per cell: median |d| %.3f dB, %.4f within 1 dB (%zu "
                 "cells), seams %.4f; 5 m blocks: median %.3f dB, p90 %.3f dB, seam blocks within "
@@ -470,13 +484,16 @@ TEST_F(BatchCity, RadarGeometryMosaicMatchesTheWholeCityOnTheSameLattice) {
     ASSERT_GT(common, 80000u);  // 200 m x 200 m at 0.5 m x 0.5 m slant: ~91 000
     EXPECT_LE(gaps, common / 1000) << "pixels of the whole city missing in the mosaic";
     EXPECT_LE(extra, common / 1000);
-    EXPECT_NEAR(em / ew, 1.0, 0.02) << "energy";
+    EXPECT_NEAR(em / ew, 1.0, 0.005) << "energy";
     std::nth_element(diff.begin(), diff.begin() + diff.size() / 2, diff.end());
     const double median = diff[diff.size() / 2];
-    EXPECT_LT(median, 0.5);
+    // Measured (2x2 / 3x3): median 0.043 / 0.049 dB, 92.7 / 92.6 % within 1 dB, seam pixels
+    // 98.7 / 91.9 %, energy ratio 1.0001 / 1.0000, masks >= 98.3 %.
+    EXPECT_LT(median, 0.1);
+    EXPECT_GE(double(within) / diff.size(), 0.9);
     EXPECT_GE(double(shadowAgree) / maskCells, 0.98);
     EXPECT_GE(double(layoverAgree) / maskCells, 0.98);
-    EXPECT_GE(double(seamWithin) / seamPixels, 0.7);
+    EXPECT_GE(double(seamWithin) / seamPixels, 0.9);
     std::printf("[ measured ] %s radar mosaic %d x %d: %zu common pixels, %zu gaps, %zu extra; "
                 "energy ratio %.4f; intensity median |d| %.3f dB, %.4f within 1 dB, seam pixels "
                 "(5 m) %.4f of %zu; shadow %.4f, layover %.4f agree\n",
