@@ -378,6 +378,49 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
                   100.0 * negative / std::max<std::size_t>(nonGround, 1));
     }
   }
+  // Extent invariance: SMRF + DTM on a 300 m tile with a 60 m buffer (twice the window) against
+  // the whole city's DTM, over the tile's cells (what `lisar batch` mosaics).
+  {
+    const double x0 = originX + 300, x1 = originX + 600, y0 = originY + 300, y1 = originY + 600;
+    const double buffer = 60;
+    lisar::PointCloud tile;
+    tile.crs = cloud.crs;
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      if (cloud.x[i] >= x0 - buffer && cloud.x[i] < x1 + buffer && cloud.y[i] >= y0 - buffer &&
+          cloud.y[i] < y1 + buffer) {
+        tile.x.push_back(cloud.x[i]);
+        tile.y.push_back(cloud.y[i]);
+        tile.z.push_back(cloud.z[i]);
+        tile.returnNumber.push_back(cloud.returnNumber[i]);
+        tile.numberOfReturns.push_back(cloud.numberOfReturns[i]);
+      }
+    for (double shift : {0.0, 0.37}) {
+    // shift: SMRF runs on the tile moved by `shift` m in x and y (its grid then lies off the
+    // whole city's lattice, as session 1's grid at the tile's minimum corner did); the DTM is
+    // built at the true coordinates from those classes.
+    lisar::PointCloud moved = tile;
+    for (std::size_t i = 0; i < moved.size(); ++i) moved.x[i] += shift, moved.y[i] += shift;
+    const auto tileGround = lisar::classifyGround(moved, go).isGround;
+    const lisar::RasterF tileDtm = lisar::buildDtm(tile, {}, &tileGround);
+    std::size_t cells = 0, within = 0;
+    double worst = 0;
+    for (int r = 0; r < tileDtm.rows; ++r)
+      for (int col = 0; col < tileDtm.cols; ++col) {
+        const double cx = tileDtm.transform.worldX(col + 0.5, r + 0.5);
+        const double cy = tileDtm.transform.worldY(col + 0.5, r + 0.5);
+        if (cx < x0 || cx >= x1 || cy < y0 || cy >= y1) continue;
+        const int wc = int(dtm.transform.colOf(cx)), wr = int(dtm.transform.rowOf(cy));
+        const float a = tileDtm.at(col, r), b = dtm.at(wc, wr);
+        if (tileDtm.isNodata(a) || dtm.isNodata(b)) continue;
+        ++cells;
+        within += std::fabs(a - b) <= 0.05;
+        worst = std::max(worst, double(std::fabs(a - b)));
+      }
+    std::printf("\nextent: 300 m tile + 60 m buffer vs the whole city (SMRF grid shifted %.2f m), "
+                "DTM cells in the tile: %zu of %zu within 0.05 m (%.2f%%), max |diff| %.3f m\n",
+                shift, within, cells, 100.0 * within / std::max<std::size_t>(cells, 1), worst);
+    }
+  }
   std::vector<std::uint8_t> byFilter(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) byFilter[i] = ground[i];
   printNegatives("city normalize, non-ground by the truth", cloud, ref);
