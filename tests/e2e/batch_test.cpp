@@ -503,6 +503,19 @@ TEST_F(BatchCity, RadarGeometryMosaicMatchesTheWholeCityOnTheSameLattice) {
   }
 }
 
+TEST_F(BatchCity, MosaicOnlyWritesTheRadarMosaicAgain) {
+  // What the Slurm mosaic job runs: `lisar batch --mosaic-only -o DIR`.
+  const fs::path sar = path("batch9/mosaic/sar");
+  const std::string before = slurp(sar / "image.exr"), meta = slurp(sar / "metadata.json");
+  fs::remove_all(sar);
+  const auto r = test::runLisar("batch --mosaic-only -o " + path("batch9").string());
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find((sar / "image.exr").string()), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find((sar / "quicklook.png").string()), std::string::npos) << r.out;
+  EXPECT_EQ(slurp(sar / "image.exr"), before);
+  EXPECT_EQ(slurp(sar / "metadata.json"), meta);
+}
+
 TEST_F(BatchCity, ResumesOnlyTheTileWhoseDoneMarkerIsGone) {
   const json plan = json::parse(slurp(path("batch/batch.json")));
   const std::string redo = plan["tiles"][1]["name"], keep = plan["tiles"][2]["name"];
@@ -552,6 +565,18 @@ TEST_F(BatchCity, SlurmArrayGivesTheSameMosaicAsTheLocalBatch) {
     EXPECT_TRUE(fs::exists(path("slurm/tiles") / t.stem() / "DONE"))
         << slurp(path("slurm/slurm/tile-0.log"));
   ASSERT_TRUE(fs::exists(path("slurm/mosaic/dtm.tif"))) << slurp(path("slurm/slurm/mosaic.log"));
+  // The mosaic job writes the radar-geometry mosaic too: the same as the local batch's.
+  const ExrImage localSar = readExr(path("batch/mosaic/sar/image.exr"));
+  const ExrImage slurmSar = readExr(path("slurm/mosaic/sar/image.exr"));
+  ASSERT_EQ(localSar.names, slurmSar.names);
+  for (std::size_t l = 0; l < localSar.names.size(); ++l) {
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < localSar.channels[l].size(); ++i) {
+      const float a = localSar.channels[l][i], b = slurmSar.channels[l][i];
+      differ += !(a == b || (std::isnan(a) && std::isnan(b)));
+    }
+    EXPECT_EQ(differ, 0u) << localSar.names[l];
+  }
   // The same per-tile command on the same tiles: the same numbers, cell for cell.
   for (const char* product : {"dtm.tif", "geocoded.tif"}) {
     const RasterF local = readRasterF(path("batch/mosaic") / product);
