@@ -211,7 +211,13 @@ void dilateOctagon(const std::vector<float>& in, std::vector<float>& out, int co
   }
   const int a = radius / 2, b = radius - a, k = (b - 1) / 2;
   const int m = 2 * radius, pc = cols + 2 * m, pr = rows + 2 * m;
-  std::vector<float> p(std::size_t(pc) * pr, -INFINITY), q, g, h;
+  // Buffers reused from call to call (one set per calling thread): a fresh multi-megabyte
+  // vector per radius is a fresh mmap, and its page faults cost more than the passes.
+  // (Named through references: a thread_local named inside the worker lambdas below would be
+  // each worker's own.)
+  static thread_local std::vector<float> bufP, bufQ, bufG, bufH;
+  std::vector<float>&p = bufP, &q = bufQ, &g = bufG, &h = bufH;
+  p.assign(std::size_t(pc) * pr, -INFINITY);
   for (int r = 0; r < rows; ++r)
     std::copy_n(in.data() + std::size_t(r) * cols, cols,
                 p.data() + std::size_t(r + m) * pc + m);

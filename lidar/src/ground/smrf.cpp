@@ -8,7 +8,8 @@
 //      is an object;
 //   4. provisional DEM ZIpro: ZImin without objects (and empty cells), inpainted again;
 //   5. a point is ground when |z - ZIpro(x, y)| (bilinear) <= threshold + scalar * slope(ZIpro).
-// Everything runs in metres (z relative to the lowest candidate, as float), so feet-based CRSs
+// Everything runs in metres (z relative to a 256 m multiple below the lowest candidate, as
+// float), so feet-based CRSs
 // use the same defaults. The grid is aligned to multiples of the cell in native coordinates
 // (smrf_raster.hpp), so a crop or a tile of a cloud sees the same cells as the whole cloud.
 // Threads (SmrfOptions::threads) split raster rows and point blocks; every cell and every point
@@ -32,6 +33,29 @@ void checkOption(bool ok, const char* name, double value, const char* rule) {
 
 constexpr double kMaxCells = 4e8;
 constexpr std::size_t kPointBlock = 1 << 15;
+
+// grid::inpaint on a raster whose first cell is the absolute cell (c0, r0), with the push-pull
+// pyramid aligned to multiples of kAlign absolute cells: the raster is padded with empty cells
+// before its first row and column up to such a multiple, so a tile and the whole cloud group
+// the same cells into the same pyramid blocks (the fill of a hole smaller than kAlign cells
+// away from the raster's border is then the same whatever the extent). Returns inpaint's result.
+constexpr std::int64_t kAlign = 256;
+bool inpaintAligned(std::vector<float>& values, int cols, int rows, std::int64_t c0,
+                    std::int64_t r0) {
+  const int padC = int(((c0 % kAlign) + kAlign) % kAlign);
+  const int padR = int(((r0 % kAlign) + kAlign) % kAlign);
+  if (padC == 0 && padR == 0) return grid::inpaint(values, cols, rows);
+  const int pc = cols + padC, pr = rows + padR;
+  std::vector<float> padded(std::size_t(pc) * pr, NAN);
+  for (int r = 0; r < rows; ++r)
+    std::copy_n(values.data() + std::size_t(r) * cols, cols,
+                padded.data() + std::size_t(r + padR) * pc + padC);
+  if (!grid::inpaint(padded, pc, pr)) return false;
+  for (int r = 0; r < rows; ++r)
+    std::copy_n(padded.data() + std::size_t(r + padR) * pc + padC, cols,
+                values.data() + std::size_t(r) * cols);
+  return true;
+}
 
 }  // namespace
 
@@ -134,17 +158,20 @@ void SmrfRaster::build() {
   gcols_ = int(maxC_ - minC_ + 1), grows_ = int(maxR_ - minR_ + 1);
   const int cols = gcols_, rows = grows_;
   const std::size_t cells = std::size_t(cols) * rows;
-  // 1. Minimum surface (metres above the lowest candidate).
+  // Heights in float metres above zRef_: the lowest candidate rounded down to a multiple of
+  // 256 m, so a tile and the whole cloud (nearly always) round every z the same way.
+  zRef_ = std::floor(minZ_ * v2m_ / 256.0) * 256.0;
+  // 1. Minimum surface (metres above zRef_).
   zMinGrid_.assign(cells, NAN);
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) {
       const double z = zmin_[std::size_t(gr0_ - r0_ + r) * cols_ + std::size_t(gc0_ - c0_ + c)];
-      if (!std::isnan(z)) zMinGrid_[std::size_t(r) * cols + c] = float((z - minZ_) * v2m_);
+      if (!std::isnan(z)) zMinGrid_[std::size_t(r) * cols + c] = float(z * v2m_ - zRef_);
     }
   std::vector<double>().swap(zmin_);
   // 2. Inpainting.
   std::vector<float> surface = zMinGrid_;
-  grid::inpaint(surface, cols, rows);
+  inpaintAligned(surface, cols, rows, gc0_, gr0_);
   // 3. Progressive opening.
   const int maxRadius = int(std::ceil(o_.maxWindow / o_.cell - 1e-9));
   std::vector<std::uint8_t> object(cells, 0);
@@ -183,9 +210,9 @@ void SmrfRaster::build() {
   reference_ = zMinGrid_;
   for (std::size_t c = 0; c < cells; ++c)
     if (object[c]) reference_[c] = NAN;
-  if (!grid::inpaint(reference_, cols, rows)) {
+  if (!inpaintAligned(reference_, cols, rows, gc0_, gr0_)) {
     reference_ = zMinGrid_;  // every cell an object cannot happen (the lowest cell never is)
-    grid::inpaint(reference_, cols, rows);
+    inpaintAligned(reference_, cols, rows, gc0_, gr0_);
   }
   slope_ = grid::slope(reference_, cols, rows, o_.cell);
 }
@@ -209,7 +236,7 @@ void SmrfRaster::classify(const PointCloud& c, const std::vector<std::uint8_t>& 
       auto at = [&](int cc, int rr) { return double(reference_[std::size_t(rr) * cols + cc]); };
       const double surfaceZ = (1 - wr) * ((1 - wc) * at(c0, r0) + wc * at(c1, r0)) +
                               wr * ((1 - wc) * at(c0, r1) + wc * at(c1, r1));
-      const double z = (c.z[i] - minZ_) * v2m_;
+      const double z = c.z[i] * v2m_ - zRef_;
       const double allowed = o_.threshold + o_.scalar * slope_[cellOf(c.x[i], c.y[i])];
       ground[i] = std::fabs(z - surfaceZ) <= allowed;
     }
@@ -225,7 +252,7 @@ void SmrfRaster::addMean(const PointCloud& c, const std::vector<std::uint8_t>& g
   for (std::size_t i = 0; i < c.size(); ++i)
     if (ground[i]) {
       const std::size_t k = cellOf(c.x[i], c.y[i]);
-      meanSum_[k] += (c.z[i] - minZ_) * v2m_;
+      meanSum_[k] += c.z[i] * v2m_ - zRef_;
       ++meanCount_[k];
     }
 }
@@ -237,7 +264,7 @@ bool SmrfRaster::endMean() {
   std::vector<float> mean(reference_.size(), NAN);
   for (std::size_t k = 0; k < mean.size(); ++k)
     if (meanCount_[k]) mean[k] = float(meanSum_[k] / meanCount_[k]);
-  if (!grid::inpaint(mean, gcols_, grows_)) return false;
+  if (!inpaintAligned(mean, gcols_, grows_, gc0_, gr0_)) return false;
   reference_.swap(mean);
   slope_ = grid::slope(reference_, gcols_, grows_, o_.cell);
   return true;

@@ -46,7 +46,7 @@ class SmrfRaster {
   int cols_ = 0, rows_ = 0;
   std::vector<double> zmin_;
   std::int64_t minC_ = 0, minR_ = 0, maxC_ = -1, maxR_ = -1;
-  double minZ_ = 0;
+  double minZ_ = 0, zRef_ = 0;
   std::size_t used_ = 0;
   // After build: the candidates' cell range.
   std::int64_t gc0_ = 0, gr0_ = 0;
