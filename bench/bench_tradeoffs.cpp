@@ -212,8 +212,12 @@ int main(int argc, char** argv) {
                 {{"azimuth_spacing_m", 1.0}, {"range_spacing_m", 1.0}, {"oversampling", 8},
                  {"double_bounce", true}, {"speckle", false}, {"psf", false}}}};
   std::map<std::string, double> stageTime;
-  auto run = [&](const json& scene) {
-    const auto summaries = lisar::pipeline::runScene(scene, work);
+  // The references are always redone (force): the stamps do not know the renderer's version, so a
+  // reference left from an older build would be compared with images of the new one.
+  auto run = [&](const json& scene, bool force = false) {
+    lisar::pipeline::RunOptions options;
+    options.force = force;
+    const auto summaries = lisar::pipeline::runScene(scene, work, options);
     double total = 0;
     for (const auto& s : summaries) {
       if (s.status == "ran") stageTime[s.name] = s.seconds;
@@ -222,9 +226,15 @@ int main(int argc, char** argv) {
     return std::pair{total, stageTime};
   };
   // The reference, then its grid fixed for every setting.
-  auto [refTime, refStages] = run(base);
+  auto [refTime, refStages] = run(base, true);
   const json meta = lisar::readJsonFile((work / sceneName / "sar" / "metadata.json").string());
   for (const char* k : {"rows", "cols", "azimuth0_m", "range0_m"}) base["sensor"][k] = meta["grid"][k];
+  // The reference again on its own explicit grid: every setting renders on an explicit grid, and
+  // the renderer's explicit grid is not bit-identical to its free one (0.31 dB RMSE, 2026-12-12).
+  {
+    const auto again = run(base, true);
+    refTime = again.first;
+  }
   fs::copy_file(work / sceneName / "sar" / "image.exr", work / (sceneName + "_ref.exr"),
                 fs::copy_options::overwrite_existing);
   const Layers ref = [&] {
@@ -258,6 +268,13 @@ int main(int argc, char** argv) {
               "lay_IoU", "shd_IoU", "energy", "dihed_px");
   std::printf("%-22s %-6s %8.2f %8.3f %8.3f %8.3f %9.4f %9.3f\n", "reference", "-", refTime, 0.0,
               1.0, 1.0, 0.0, 0.0);
+  {
+    const Errors self = compare(ref, ref);
+    float maxDouble = 0;
+    for (float x : ref.doubles) maxDouble = std::max(maxDouble, x);
+    std::printf("(reference: %zu dihedral pixels above 5%% of the brightest double bounce, %g)\n",
+                self.dihedralRef, double(maxDouble));
+  }
   for (const Setting& s : settings) {
     json scene = base;
     merge(scene, s.patch);
@@ -301,14 +318,17 @@ int main(int argc, char** argv) {
       json exact = scene;
       exact["acquisition"] = {{"geometry", "exact"},
                               {"orbit", straightTrack(utm, centre, t.incidence, 0.0, t.height)}};
-      const auto [exactTime, exactStages] = run(exact);
+      const auto [exactTime, exactStages] = run(exact, true);
       const double simExact = exactStages.at("simulate");
+      (void)simExact;
       const fs::path sar = fs::path(exact["output"].get<std::string>()) / "sar";
-      const Layers reference = readLayers(sar);
       const json m = lisar::readJsonFile((sar / "metadata.json").string());
+      for (const char* k : {"rows", "cols", "azimuth0_m", "range0_m"}) exact["sensor"][k] = m["grid"][k];
+      const auto [exactTime2, exactStages2] = run(exact, true);  // on its explicit grid, as above
+      const double simExact2 = exactStages2.at("simulate");
+      const Layers reference = readLayers(sar);
       json plane = exact;
       plane["acquisition"]["geometry"] = "plane_wave";
-      for (const char* k : {"rows", "cols", "azimuth0_m", "range0_m"}) plane["sensor"][k] = m["grid"][k];
       const auto [planeTime, planeStages] = run(plane);
       const double simPlane = planeStages.at("simulate");
       const Errors err = compare(reference, readLayers(sar));
@@ -316,10 +336,10 @@ int main(int argc, char** argv) {
       const double predicted =
           lisar::planeWaveRangeError(halfDiagonal, range) / base["sensor"]["range_spacing_m"].get<double>();
       std::printf("%-8g %-7g %-5g %8.0f %8.3f %8.2f %8.2f %8.3f %8.3f %8.3f %9.4f %9.3f %8zu\n", e,
-                  t.height, t.incidence, range, predicted, simExact, simPlane, err.rmseDb,
+                  t.height, t.incidence, range, predicted, simExact2, simPlane, err.rmseDb,
                   err.layoverIou, err.shadowIou, err.energy, err.dihedralPx, err.dihedralRef);
       geo << e << "," << t.height << "," << t.incidence << "," << range << "," << predicted << ","
-          << exactTime << "," << planeTime << "," << simExact << "," << simPlane << "," << err.rmseDb
+          << exactTime2 << "," << planeTime << "," << simExact2 << "," << simPlane << "," << err.rmseDb
           << "," << err.layoverIou << "," << err.shadowIou << "," << err.energy << ","
           << err.dihedralPx << "," << err.dihedralRef << "," << err.dihedralV << "\n";
       csv << sceneName << ",plane_wave(" << e << " m)," << t.height / 1000 << "km/" << t.incidence

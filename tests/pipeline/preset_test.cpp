@@ -152,7 +152,7 @@ TEST(TargetError, ATighterTargetNeverPicksCheaperSettings) {
   EXPECT_EQ(previous.choice.oversampling, 8);
   EXPECT_TRUE(previous.choice.exact);
   EXPECT_NEAR(previous.predictedDb, 0.0, 1e-12);
-  // A loose target keeps everything cheap except walls (2.75 dB without them).
+  // A loose target keeps everything cheap except walls (2.63 dB without them).
   const TargetPlan loose = planForTargetError(3.5, f);
   EXPECT_TRUE(loose.choice.walls);
   EXPECT_EQ(loose.choice.oversampling, 1);
@@ -191,8 +191,8 @@ TEST(TargetError, KnobsTheSceneSetsAreKeptAndCanMakeTheTargetUnreachable) {
   const json user = {{"sensor", {{"oversampling", 1}}}};
   const TargetPlan plan = planForTargetError(1.0, cityFacts(), user);
   EXPECT_EQ(plan.choice.oversampling, 1);
-  EXPECT_FALSE(plan.reachable);               // oversampling 1 alone: 1.744 dB
-  EXPECT_NEAR(plan.predictedDb, 1.744, 1e-9);  // everything else at the reference
+  EXPECT_FALSE(plan.reachable);               // oversampling 1 alone: 1.748 dB
+  EXPECT_NEAR(plan.predictedDb, 1.748, 1e-9);  // everything else at the reference
   json scene = defaultScene();
   scene["sensor"]["oversampling"] = 1;
   const auto log = applyTargetPlan(plan, cityFacts(), scene, user);
@@ -234,8 +234,12 @@ class ChainReference : public ::testing::Test {
     ref["sensor"]["psf"] = true;
     runScene(ref, dir_->path());
     const json meta = readJsonFile((dir_->path() / "ref" / "sar" / "metadata.json").string());
-    for (const char* k : {"rows", "cols", "azimuth0_m", "range0_m"})
+    for (const char* k : {"rows", "cols", "azimuth0_m", "range0_m"}) {
       base_["sensor"][k] = meta["grid"][k];
+      ref["sensor"][k] = meta["grid"][k];
+    }
+    // Again on its explicit grid (only simulate and products), as every run compared with it.
+    runScene(ref, dir_->path());
   }
   static void TearDownTestSuite() { delete dir_; }
   static std::vector<float> intensity(const std::string& out) {

@@ -148,8 +148,8 @@ std::vector<std::string> applyQualityPreset(json& scene, const json& user) {
 // Target-error mode. Measured contributions to the RMSE of beta0 (dB) against the high-accuracy
 // reference (mesh error 0.05 m with walls, oversampling 8, double bounce on, DTM 0.5 m, 1 m
 // pixels, X band, 35 deg), one knob changed at a time: bench_tradeoffs --extent 150 (synthetic
-// city) and bench_tradeoffs --las autzen_trim.las, docs/TRADEOFFS.md; each entry is the larger of
-// the two scenes. The plane-wave row comes from the same bench's geometry curve (exact against
+// city, 2026-12-12 12:24 run) and bench_tradeoffs --las autzen_trim.las (previous session),
+// docs/TRADEOFFS.md; each entry is the larger of the two scenes. The plane-wave row comes from the same bench's geometry curve (exact against
 // plane wave, airborne tracks, synthetic city 100 and 200 m). Contributions combine as a root sum
 // square (independent errors).
 namespace {
@@ -160,16 +160,17 @@ struct Point {
 // (0.05 / 0.1 / 0.25 / 0.5 / 1 / 2 m at 35 deg, 1 m pixels), walls on.
 constexpr Point kMeshShift[] = {{0.041, 0.0}, {0.082, 0.67}, {0.205, 1.22},
                                 {0.41, 1.48}, {0.82, 1.94},  {1.64, 2.59}};
-constexpr double kNoWallsDb = 2.75;  // without vertical walls, even at 0.05 m (synthetic: 2.746)
-constexpr Point kOversampling[] = {{1, 1.744}, {2, 0.72}, {4, 0.52}, {8, 0.0}};
-constexpr double kNoDoubleBounceDb = 0.38;  // synthetic 0.362, autzen 0.382
-constexpr double kNoPsfDb = 0.77;           // synthetic 0.392, autzen 0.765
+constexpr double kNoWallsDb = 2.63;  // without vertical walls, even at 0.05 m (synthetic 2.633)
+constexpr Point kOversampling[] = {{1, 1.748}, {2, 0.72}, {4, 0.52}, {8, 0.0}};
+// autzen 0.382; on the synthetic city the double-bounce layer is empty (0 dB, see the note).
+constexpr double kNoDoubleBounceDb = 0.38;
+constexpr double kNoPsfDb = 0.77;  // synthetic 0.355, autzen 0.765
 constexpr Point kDtmCellPx[] = {{0.5, 0.0}, {1, 0.098}, {2, 0.107}, {4, 0.112}};
 // Plane wave against exact, by the predicted wavefront error d^2/2R in range pixels
 // (bench_tradeoffs geometry curve, 100 and 200 m, 1-10 km tracks at 30-60 deg: the upper envelope
 // of the measured points; 0 dB at 0.01 px is an assumed anchor, below every measured point).
-constexpr Point kPlaneWavePx[] = {{0.01, 0.0},  {0.177, 0.48}, {0.417, 0.91}, {0.707, 1.04},
-                                  {1.768, 1.38}, {2.357, 1.69}, {2.887, 2.09}, {7.071, 2.87}};
+constexpr Point kPlaneWavePx[] = {{0.01, 0.0},  {0.177, 0.44}, {0.417, 0.64}, {0.707, 0.84},
+                                  {1.768, 1.34}, {2.357, 1.50}, {2.887, 1.98}, {7.071, 3.01}};
 
 // Piecewise linear in log(x); flat beyond both ends.
 template <std::size_t N>
