@@ -455,11 +455,11 @@ TileResult processTile(const BatchPlan& plan, std::size_t index) {
     ensureDirectory(dir / "core");
     // 1. The buffered input: this tile and every neighbour whose extent reaches the buffer.
     const fs::path input = dir / "input.las";
+    PointCloud merged;  // the buffered input, kept for the radar lattice (no second read)
     const Extent wanted = tile.core.grown(plan.buffer(index));
     std::fprintf(stderr, "batch: %s: h_max %.1f m, buffer %.1f m\n", tile.name.c_str(),
                  tile.hMaxM, tile.bufferM);
     if (!fs::exists(input)) {  // atomic: present means complete
-      PointCloud merged;
       bool crsSet = false;
       for (std::size_t j = 0; j < plan.tiles.size(); ++j) {
         const BatchTile& other = plan.tiles[j];
@@ -479,11 +479,13 @@ TileResult processTile(const BatchPlan& plan, std::size_t index) {
       writeLas(input, merged);
       result.points = merged.size();
     } else {
-      result.points = readLasHeader(input).pointCount;
+      merged = readPointCloud(input);
+      result.points = merged.size();
     }
     // 2. The chain, on the shared radar lattice.
     json scene = tileScene(plan, index);
-    const std::string gridNote = alignRadarGrid(scene, readPointCloud(input));
+    const std::string gridNote = alignRadarGrid(scene, merged);
+    merged = PointCloud();  // free it before the chain runs
     std::fprintf(stderr, "batch: %s: %s\n", tile.name.c_str(), gridNote.c_str());
     const auto summaries = runScene(scene, plan.baseDir);
     for (const auto& s : summaries)
