@@ -844,6 +844,7 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
             refineEnvelope(lx, ly, h, active, sign, round == 0 ? 30 : 8, planes, residuals);
             return 3 * int(planes.size());
           });
+      if (planes.size() < 2) continue;  // collapsed to one plane: the plane model's job
       const double s = score(f);
       if (s < best) best = s, finish(f, int(planes.size()), sign);
     }

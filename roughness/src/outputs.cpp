@@ -164,6 +164,10 @@ std::string regionFlags(const RegionStats& stats, const RoughnessResult& result,
   else if (!stats.estimated)
     add("insufficient_points");
   if (stats.estimated && stats.sigmaH <= noiseFloorM) add("below_noise_floor");
+  // More than a quarter of the surface dropped as outliers: not a homogeneous region (several
+  // surfaces: roofs and trees in one LAS class); sigma_h is that of its main surface only.
+  if (stats.estimated && !stats.canopySurface && 4 * stats.clippedPoints > stats.surfacePoints)
+    add("mixed_surfaces");
   if (!result.returnsAvailable) add("pulses_unavailable");
   if (!result.firstLastAvailable) add("first_last_unavailable");
   return flags;

@@ -172,5 +172,22 @@ TEST(RoughnessOutputs, NoiseFloorAndBadOptions) {
   EXPECT_FALSE(std::filesystem::exists(dir / "o" / "sigma_h.tif"));
 }
 
+
+// A region that lost more than a quarter of its surface points to clipping is flagged mixed.
+TEST(RoughnessOutputs, MostlyClippedRegionIsFlaggedMixed) {
+  RoughnessResult result;
+  result.returnsAvailable = result.firstLastAvailable = true;
+  RegionStats st;
+  st.points = st.surfacePoints = 100;
+  st.estimated = true;
+  st.sigmaH = 0.2;
+  st.clippedPoints = 25;
+  EXPECT_EQ(regionFlags(st, result, 0.05), "");
+  st.clippedPoints = 26;
+  EXPECT_EQ(regionFlags(st, result, 0.05), "mixed_surfaces");
+  st.canopySurface = true;  // the canopy's sigma_h does not come from the clipped fit
+  EXPECT_EQ(regionFlags(st, result, 0.05), "");
+}
+
 }  // namespace
 }  // namespace lisar::roughness

@@ -29,7 +29,9 @@ SurfaceClass regionClass(const RegionStats& stats, const BandThresholds& thresho
                          double noiseFloorM);
 
 // Semicolon-separated flags of a region: no_points, insufficient_points, below_noise_floor,
-// first_last_unavailable, pulses_unavailable ("" when none).
+// mixed_surfaces (more than a quarter of the surface points clipped as outliers: sigma_h is that
+// of the main surface only; --clip 0 for the whole mixture), pulses_unavailable,
+// first_last_unavailable ("" when none).
 std::string regionFlags(const RegionStats& stats, const RoughnessResult& result,
                         double noiseFloorM);
 
