@@ -904,7 +904,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       acc_.peelFace.clear();
       for (std::size_t q = 0; q < scene.frontFace.size(); ++q) {
         const std::uint32_t vi = scene.frontVisible[q];
-        if (counts[vi] > 0 && acc_.seen[vi] == counts[vi]) continue;
+        if (options_.cull && counts[vi] > 0 && acc_.seen[vi] == counts[vi]) continue;
         acc_.peelFace.push_back(scene.frontFace[q]);
         acc_.peelIdx.insert(acc_.peelIdx.end(), scene.frontIdx.begin() + 3 * std::ptrdiff_t(q),
                             scene.frontIdx.begin() + 3 * std::ptrdiff_t(q + 1));
@@ -924,7 +924,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       acc_.mirrorIdx.clear();
       acc_.mirrorFace.clear();
       for (std::size_t q = 0; q < scene.doubleFace.size(); ++q) {
-        if (!acc_.mirrorKeep[q]) continue;
+        if (options_.cull && !acc_.mirrorKeep[q]) continue;
         acc_.mirrorFace.push_back(scene.doubleFace[q]);
         acc_.mirrorIdx.insert(acc_.mirrorIdx.end(), scene.doubleIdx.begin() + 3 * std::ptrdiff_t(q),
                               scene.doubleIdx.begin() + 3 * std::ptrdiff_t(q + 1));

@@ -496,6 +496,32 @@ TEST(Renderer, ThreadCountDoesNotChangeABit) {
   EXPECT_GT(energy(images[0], images[0].doubles), 0);
 }
 
+// The shadow and double-bounce passes draw only the faces that can change them; drawing every
+// face must give the same bits (a small dense town on flat ground, so both culls drop faces).
+TEST(Renderer, CulledPassesGiveTheSameImage) {
+  BoxScene scene;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 4; ++j)
+      addBox(scene.mesh, 150 + 22 * i + 3 * j, 5 + 24 * j, 165 + 22 * i + 3 * j, 22 + 24 * j,
+             8 + 5 * ((i * 7 + j * 3) % 5), (i + j) % 2);
+  scene.sensor.headingDeg = 7;
+  RenderStats culledStats, fullStats;
+  GlRendererOptions options;
+  options.cull = false;
+  const SarImage culled = renderer().render(scene.mesh, scene.sensor, &culledStats);
+  const SarImage full = makeGlSarRenderer(options)->render(scene.mesh, scene.sensor, &fullStats);
+  EXPECT_LT(culledStats.shadowTriangles, fullStats.shadowTriangles);
+  EXPECT_LT(culledStats.mirrorTriangles, fullStats.mirrorTriangles);
+  for (auto layer :
+       {&SarImage::intensity, &SarImage::doubles, &SarImage::shadow, &SarImage::count}) {
+    const auto &a = culled.*layer, &b = full.*layer;
+    ASSERT_EQ(a.size(), b.size());
+    EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0);
+  }
+  EXPECT_GT(energy(full, full.doubles), 0);
+  EXPECT_GT(energy(full, full.shadow), 0);
+}
+
 TEST(Renderer, MeshErrorsNameTheFace) {
   TriangleMesh mesh;
   addRectangle(mesh, 0, 0, 10, 10, 0);

@@ -76,6 +76,9 @@ struct GlRendererOptions {
   // CPU threads of the count and scatter (0: one per hardware thread). The image is the same,
   // bit for bit, for any number.
   int threads = 0;
+  // Draw only the faces that can change the shadow and double-bounce passes (exact culls from
+  // the visible pass); false draws every front / mirrored face (a check of the culls).
+  bool cull = true;
 };
 // Throws lisar::Error when no EGL display or no OpenGL 4.5 core context can be had.
 std::unique_ptr<SarRenderer> makeGlSarRenderer(const GlRendererOptions& options = {});
