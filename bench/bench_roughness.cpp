@@ -1,11 +1,16 @@
 // Roughness throughput on grid regions: points per second for 10 m cells, against a baseline in
 // the same process (one pass computing each point's cell and summing z: the memory-bound floor).
-// Target (issue 5): at least 5 million points/s on 2 cores. Prints the median of 5 runs.
+// Target (issue 5): at least 5 million points/s on 2 cores. Prints the median of 5 runs, the
+// process CPU time beside the wall time, and the load average before and after (on a shared
+// machine the wall time says little; CPU seconds say what the code costs). The points are in
+// random positions (worst case for memory locality; a scanner's file order is kinder).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ctime>
 #include <cstdio>
+#include <fstream>
+#include <string>
 #include <random>
 #include <vector>
 
@@ -13,7 +18,15 @@
 
 using namespace lisar;
 
+static std::string loadAverage() {
+  std::ifstream f("/proc/loadavg");
+  std::string a, b, c;
+  f >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
 int main(int argc, char** argv) {
+  const std::string loadBefore = loadAverage();
   const std::size_t n = argc > 1 ? std::size_t(std::atof(argv[1])) : 10'000'000;
   const double extent = std::sqrt(double(n) / 10.0);  // 10 points / m^2
   PointCloud cloud;
@@ -82,6 +95,8 @@ int main(int argc, char** argv) {
   row("baseline: cell + sum z, 1 thread", b, 0);
   row("estimateRoughness, 1 thread", median(grid1), median(cpu1));
   row("estimateRoughness, 2 threads", median(grid2), median(cpu2));
+  std::printf("load average (1, 5, 15 min): %s before, %s after\n", loadBefore.c_str(),
+              loadAverage().c_str());
   std::printf("(sink %g)\n", sink);
   return 0;
 }
