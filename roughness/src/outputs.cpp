@@ -1,9 +1,11 @@
 #include "lisar/roughness/outputs.hpp"
 
+#include <gdal_alg.h>
 #include <gdal_priv.h>
 #include <ogr_spatialref.h>
 #include <ogrsf_frmts.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -79,6 +81,47 @@ std::vector<Polygon> regionGeometry(const Region& region, const RoughnessResult&
   return {cell};
 }
 
+struct DatasetCloser {
+  void operator()(GDALDataset* d) const { GDALClose(d); }
+};
+
+// Label-raster and class regions: their cells of the region raster, polygonized
+// (GDALPolygonize, 4-connected cells), one multipolygon per region (null: no cell).
+std::vector<std::unique_ptr<OGRMultiPolygon>> rasterRegionGeometry(const RoughnessResult& result) {
+  std::vector<std::unique_ptr<OGRMultiPolygon>> out(result.regions.size());
+  const Raster<std::int32_t>& grid = result.regionRaster;
+  if (grid.values.empty()) return out;
+  GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
+  GDALDriver* vmem = GetGDALDriverManager()->GetDriverByName("Memory");
+  if (!mem || !vmem) throw Error("GDAL has no MEM / Memory driver");
+  std::unique_ptr<GDALDataset, DatasetCloser> ds(
+      mem->Create("", grid.cols, grid.rows, 1, GDT_Int32, nullptr));
+  std::unique_ptr<GDALDataset, DatasetCloser> vds(vmem->Create("", 0, 0, 0, GDT_Unknown, nullptr));
+  if (!ds || !vds) throw Error(concat("cannot polygonize the region raster: ", CPLGetLastErrorMsg()));
+  std::array<double, 6> gt = grid.transform.t;
+  ds->SetGeoTransform(gt.data());
+  GDALRasterBand* band = ds->GetRasterBand(1);
+  if (band->RasterIO(GF_Write, 0, 0, grid.cols, grid.rows,
+                     const_cast<std::int32_t*>(grid.values.data()), grid.cols, grid.rows,
+                     GDT_Int32, 0, 0, nullptr) != CE_None)
+    throw Error(concat("cannot polygonize the region raster: ", CPLGetLastErrorMsg()));
+  band->SetNoDataValue(-1);
+  OGRLayer* layer = vds->CreateLayer("cells", nullptr, wkbPolygon, nullptr);
+  OGRFieldDefn field("region", OFTInteger);
+  if (!layer || layer->CreateField(&field) != OGRERR_NONE ||
+      GDALPolygonize(band, band->GetMaskBand(), layer, 0, nullptr, nullptr, nullptr) != CE_None)
+    throw Error(concat("cannot polygonize the region raster: ", CPLGetLastErrorMsg()));
+  layer->ResetReading();
+  for (auto& feature : *layer) {
+    const int r = feature->GetFieldAsInteger(0);
+    const OGRGeometry* g = feature->GetGeometryRef();
+    if (r < 0 || std::size_t(r) >= out.size() || !g) continue;
+    if (!out[std::size_t(r)]) out[std::size_t(r)] = std::make_unique<OGRMultiPolygon>();
+    out[std::size_t(r)]->addGeometry(g);
+  }
+  return out;
+}
+
 void writeGeoJson(const std::filesystem::path& path, const RoughnessResult& result,
                   const std::vector<Column>& columns) {
   registerGdal();
@@ -106,6 +149,10 @@ void writeGeoJson(const std::filesystem::path& path, const RoughnessResult& resu
       if (layer->CreateField(&defn) != OGRERR_NONE)
         throw Error(concat(path.string(), ": cannot create field ", c.name));
     }
+    const auto cellGeometry =
+        result.kind == RegionKind::Labels || result.kind == RegionKind::Classes
+            ? rasterRegionGeometry(result)
+            : std::vector<std::unique_ptr<OGRMultiPolygon>>{};
     for (std::size_t r = 0; r < result.regions.size(); ++r) {
       std::unique_ptr<OGRFeature, void (*)(OGRFeature*)> f(
           OGRFeature::CreateFeature(layer->GetLayerDefn()), OGRFeature::DestroyFeature);
@@ -124,7 +171,9 @@ void writeGeoJson(const std::filesystem::path& path, const RoughnessResult& resu
         }
       }
       const auto polygons = regionGeometry(result.regions[r], result);
-      if (!polygons.empty()) {
+      if (!cellGeometry.empty()) {
+        if (cellGeometry[r]) f->SetGeometry(cellGeometry[r].get());
+      } else if (!polygons.empty()) {
         OGRMultiPolygon multi;
         for (const Polygon& p : polygons) {
           OGRPolygon poly;

@@ -189,5 +189,54 @@ TEST(RoughnessOutputs, MostlyClippedRegionIsFlaggedMixed) {
   EXPECT_EQ(regionFlags(st, result, 0.05), "");
 }
 
+
+// Label regions get their cells as geometry in regions.geojson: an L of 3 cells (region 7) and
+// one cell (region 9) of a 2 m label raster, polygonized; areas and ids read back through OGR.
+TEST(RoughnessOutputs, LabelRegionsHaveTheirCellsAsGeometry) {
+  PointCloud cloud;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) {
+      cloud.x.push_back(513000.1 + i * 0.5), cloud.y.push_back(5403000.1 + j * 0.5);
+      cloud.z.push_back(300.0 + 0.01 * ((i + j) % 2));
+    }
+  cloud.crs = Crs::fromEpsg(32632);
+  RasterF dtm(10, 10, 300.0f);
+  dtm.transform = GeoTransform::northUp(512999.0, 5403005.0, 1.0);
+  EstimateOptions est;
+  est.regions.kind = RegionKind::Labels;
+  est.labels = Raster<std::int32_t>(2, 2, -1);
+  est.labels.transform = GeoTransform::northUp(513000.0, 5403004.0, 2.0);
+  est.labels.nodata = -1;
+  est.labels.at(0, 0) = 7, est.labels.at(0, 1) = 7, est.labels.at(1, 1) = 7;  // an L
+  est.labels.at(1, 0) = 9;
+  const RoughnessResult result = estimateRoughness(cloud, &dtm, est);
+  ASSERT_EQ(result.regions.size(), 2u);
+  test::TempDir dir;
+  OutputOptions out;
+  out.bands = parseBands("L");
+  writeRoughnessOutputs(result, est, out, dir.path());
+  const auto features = readPolygonRegions(dir / "regions.geojson", cloud.crs);
+  ASSERT_EQ(features.size(), 2u);
+  auto area = [](const Region& r) {
+    double a = 0;
+    for (const Polygon& p : r.polygons)
+      for (std::size_t k = 0; k < p.rings.size(); ++k) {
+        const auto& ring = p.rings[k];
+        double s = 0;
+        for (std::size_t v = 0; v < ring.size(); ++v) {
+          const auto& p0 = ring[v];
+          const auto& p1 = ring[(v + 1) % ring.size()];
+          s += (p0[0] - 513000) * (p1[1] - 5403000) - (p1[0] - 513000) * (p0[1] - 5403000);
+        }
+        a += (k == 0 ? 1 : -1) * std::abs(0.5 * s);
+      }
+    return a;
+  };
+  EXPECT_EQ(features[0].id, "7");
+  EXPECT_NEAR(area(features[0]), 12.0, 1e-6);
+  EXPECT_EQ(features[1].id, "9");
+  EXPECT_NEAR(area(features[1]), 4.0, 1e-6);
+}
+
 }  // namespace
 }  // namespace lisar::roughness
