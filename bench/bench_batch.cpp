@@ -94,7 +94,8 @@ std::string concatRow(double extent, double total, std::map<std::string, double>
   std::snprintf(b, sizeof b, "%6.0f m: tiles' total %.1f s:", extent, total);
   o << b;
   double staged = 0;
-  for (const char* stage : {"ground", "dtm", "normalize", "roughness", "mesh", "simulate", "products"}) {
+  for (const char* stage :
+       {"ground", "dtm", "normalize", "roughness", "mesh", "simulate", "products"}) {
     const double v = stages.count(stage) ? stages[stage] : 0;
     staged += v;
     std::snprintf(b, sizeof b, " %s %.1f s (%.0f %%)", stage, v, total > 0 ? 100 * v / total : 0);
@@ -109,7 +110,8 @@ std::string concatRow(double extent, double total, std::map<std::string, double>
 }  // namespace
 
 int main(int argc, char** argv) {
-  fs::path lisar = fs::read_symlink("/proc/self/exe").parent_path().parent_path() / "tools" / "lisar";
+  fs::path lisar =
+      fs::read_symlink("/proc/self/exe").parent_path().parent_path() / "tools" / "lisar";
   std::vector<double> extents;
   double tile = 100, density = 4;
   int jobs = 2, runs = 1;
@@ -123,29 +125,40 @@ int main(int argc, char** argv) {
       }
       return std::string(argv[++i]);
     };
-    if (a == "--lisar") lisar = next();
-    else if (a == "--extent") extents.push_back(std::stod(next()));
-    else if (a == "--tile") tile = std::stod(next());
-    else if (a == "--density") density = std::stod(next());
-    else if (a == "--jobs") jobs = std::stoi(next());
-    else if (a == "--runs") runs = std::stoi(next());
-    else if (a == "--no-whole") whole = false;
+    if (a == "--lisar")
+      lisar = next();
+    else if (a == "--extent")
+      extents.push_back(std::stod(next()));
+    else if (a == "--tile")
+      tile = std::stod(next());
+    else if (a == "--density")
+      density = std::stod(next());
+    else if (a == "--jobs")
+      jobs = std::stoi(next());
+    else if (a == "--runs")
+      runs = std::stoi(next());
+    else if (a == "--no-whole")
+      whole = false;
     else {
       std::fprintf(stderr, "bench_batch: unknown option %s\n", a.c_str());
       return 2;
     }
   }
   if (extents.empty()) extents = {200, 400};
-  const fs::path work = fs::temp_directory_path() / ("lisar_bench_batch_" + std::to_string(getpid()));
+  const fs::path work =
+      fs::temp_directory_path() / ("lisar_bench_batch_" + std::to_string(getpid()));
   fs::create_directories(work);
   const std::string L = lisar.string() + " -q ";
-  std::printf("lisar batch: %g pulses/m^2, %g m tiles, %d workers, median of %d run(s), %u cores, "
-              "load average %s at the start\n",
-              density, tile, jobs, runs, std::max(1u, std::thread::hardware_concurrency()),
-              loadAverage().c_str());
-  std::printf("| %8s | %8s | %5s | %10s | %10s | %9s | %9s | %9s | %10s | %11s | %9s | %9s | %7s | %14s |\n",
-              "extent", "km^2", "tiles", "points", "buffered", "batch s", "batch cpu", "tiles/h",
-              "points/s", "peak MiB/wk", "whole s", "whole cpu", "ratio", "load after");
+  std::printf(
+      "lisar batch: %g pulses/m^2, %g m tiles, %d workers, median of %d run(s), %u cores, "
+      "load average %s at the start\n",
+      density, tile, jobs, runs, std::max(1u, std::thread::hardware_concurrency()),
+      loadAverage().c_str());
+  std::printf(
+      "| %8s | %8s | %5s | %10s | %10s | %9s | %9s | %9s | %10s | %11s | %9s | %9s | %7s | %14s "
+      "|\n",
+      "extent", "km^2", "tiles", "points", "buffered", "batch s", "batch cpu", "tiles/h",
+      "points/s", "peak MiB/wk", "whole s", "whole cpu", "ratio", "load after");
   std::vector<std::string> breakdown;
   for (double extent : extents) {
     const fs::path d = work / std::to_string(int(extent));
@@ -167,8 +180,8 @@ int main(int argc, char** argv) {
       const fs::path out = d / ("batch" + std::to_string(r));
       double cpu = 0;
       times.push_back(timed(L + "batch " + (d / "scene.json").string() + " " +
-                                (d / "tiles").string() + "/*.las -o " + out.string() +
-                                " --jobs " + std::to_string(jobs),
+                                (d / "tiles").string() + "/*.las -o " + out.string() + " --jobs " +
+                                std::to_string(jobs),
                             &cpu));
       cpus.push_back(cpu);
       std::ifstream in(out / "summary.json");
@@ -184,17 +197,19 @@ int main(int argc, char** argv) {
     }
     double wholeSeconds = NAN, wholeCpu = NAN;
     if (whole) {
-      std::ofstream(d / "whole.json") << nlohmann::json{{"input", cloud.string()},
-                                                        {"output", (d / "whole").string()},
-                                                        {"sensor", {{"speckle", false}}}}
-                                             .dump();
+      std::ofstream(d / "whole.json") << nlohmann::json{
+          {"input", cloud.string()},
+          {"output", (d / "whole").string()},
+          {"sensor", {{"speckle", false}}}}.dump();
       wholeSeconds = timed(L + "run " + (d / "whole.json").string(), &wholeCpu);
     }
     const double t = median(times), cpu = median(cpus);
-    std::printf("| %6.0f m | %8.3f | %5zu | %10llu | %10llu | %9.1f | %9.1f | %9.1f | %10.0f | %11.0f | %9.1f | %9.1f | %7.2f | %14s |\n",
-                extent, extent * extent / 1e6, tiles, static_cast<unsigned long long>(points),
-                static_cast<unsigned long long>(buffered), t, cpu, tiles / t * 3600, points / t,
-                peakMax, wholeSeconds, wholeCpu, t / wholeSeconds, loadAverage().c_str());
+    std::printf(
+        "| %6.0f m | %8.3f | %5zu | %10llu | %10llu | %9.1f | %9.1f | %9.1f | %10.0f | %11.0f | "
+        "%9.1f | %9.1f | %7.2f | %14s |\n",
+        extent, extent * extent / 1e6, tiles, static_cast<unsigned long long>(points),
+        static_cast<unsigned long long>(buffered), t, cpu, tiles / t * 3600, points / t, peakMax,
+        wholeSeconds, wholeCpu, t / wholeSeconds, loadAverage().c_str());
     std::fflush(stdout);
     // Where a tile's time goes (first run, summed over the tiles).
     const double total = stages.count("tile total") ? stages["tile total"] : 0;
@@ -203,10 +218,11 @@ int main(int argc, char** argv) {
     fs::remove_all(d);
   }
   fs::remove_all(work);
-  std::printf("ratio: batch time / whole-run time on the same city (the cost of buffers); cpu: "
-              "CPU seconds of lisar and its workers; buffered: points in the tiles' buffered "
-              "inputs\n\nper-tile time by stage (first run, summed over the tiles, share of the "
-              "tiles' total; other = buffered input, radar lattice, crops):\n");
+  std::printf(
+      "ratio: batch time / whole-run time on the same city (the cost of buffers); cpu: "
+      "CPU seconds of lisar and its workers; buffered: points in the tiles' buffered "
+      "inputs\n\nper-tile time by stage (first run, summed over the tiles, share of the "
+      "tiles' total; other = buffered input, radar lattice, crops):\n");
   for (const auto& l : breakdown) std::printf("%s\n", l.c_str());
   return 0;
 }

@@ -43,7 +43,8 @@ std::string slurp(const fs::path& p) {
 // '{"mesh": {"max_error": 0.5}}'.
 json cityScene() {
   json scene = {{"sensor", {{"speckle", false}}}, {"mesh", {{"max_error", 0.1}}}};
-  if (const char* extra = std::getenv("LISAR_BATCH_TEST_SCENE")) scene.merge_patch(json::parse(extra));
+  if (const char* extra = std::getenv("LISAR_BATCH_TEST_SCENE"))
+    scene.merge_patch(json::parse(extra));
   return scene;
 }
 
@@ -114,13 +115,14 @@ class BatchCity : public ::testing::Test {
     std::istringstream lines9(r.out);
     for (std::string line; std::getline(lines9, line);) c.tiles9.push_back(line);
     writeJson(d / "scene.json", cityScene());
-    c.batch = test::runLisar("batch " + (d / "scene.json").string() + tileArgs(c.tiles) +
-                             " -o " + (d / "batch").string() + " --jobs 2");
-    c.batch9 = test::runLisar("batch " + (d / "scene.json").string() + tileArgs(c.tiles9) +
-                              " -o " + (d / "batch9").string() + " --jobs 2");
+    c.batch = test::runLisar("batch " + (d / "scene.json").string() + tileArgs(c.tiles) + " -o " +
+                             (d / "batch").string() + " --jobs 2");
+    c.batch9 = test::runLisar("batch " + (d / "scene.json").string() + tileArgs(c.tiles9) + " -o " +
+                              (d / "batch9").string() + " --jobs 2");
     // The whole city as one tile: the same radar lattice as the tiles, for the SAR comparison.
-    c.single = test::runLisar("batch " + (d / "scene.json").string() + " " +
-                              (d / "city" / "cloud.las").string() + " -o " + (d / "single").string());
+    c.single =
+        test::runLisar("batch " + (d / "scene.json").string() + " " +
+                       (d / "city" / "cloud.las").string() + " -o " + (d / "single").string());
   }
   static void TearDownTestSuite() {
     delete gCity;
@@ -265,9 +267,10 @@ TEST_F(BatchCity, DtmMosaicMatchesTheWholeRunAtTheSeamsToo) {
       EXPECT_EQ(a.missing, 0u) << file;
       EXPECT_GE(a.share(), 0.99) << file << ": " << a.within << " of " << a.cells;
       EXPECT_GE(a.seamShare(), 0.99) << file << ": " << a.seamWithin << " of " << a.seamCells;
-      std::printf("[ measured ] %s: %.4f of %zu cells within 0.05 m, seams (5 m) %.4f of %zu, "
-                  "median |d| %.4f m\n",
-                  file.c_str(), a.share(), a.cells, a.seamShare(), a.seamCells, a.median());
+      std::printf(
+          "[ measured ] %s: %.4f of %zu cells within 0.05 m, seams (5 m) %.4f of %zu, "
+          "median |d| %.4f m\n",
+          file.c_str(), a.share(), a.cells, a.seamShare(), a.seamCells, a.median());
     }
   }
 }
@@ -337,11 +340,12 @@ TEST_F(BatchCity, GeocodedBackscatterAndMasksMatchTheWholeCityOnTheSameRadarLatt
     EXPECT_LT(blockP90, 0.2);
     EXPECT_GE(double(seamBlocksWithin) / seamBlocks, 0.99)
         << seamBlocksWithin << " of " << seamBlocks;
-    std::printf("[ measured ] %s backscatter per cell: median |d| %.3f dB, %.4f within 1 dB (%zu "
-                "cells), seams %.4f; 5 m blocks: median %.3f dB, p90 %.3f dB, seam blocks within "
-                "1 dB %.4f of %zu\n",
-                name, median, db.share(), db.cells, db.seamShare(), blockMedian, blockP90,
-                double(seamBlocksWithin) / seamBlocks, seamBlocks);
+    std::printf(
+        "[ measured ] %s backscatter per cell: median |d| %.3f dB, %.4f within 1 dB (%zu "
+        "cells), seams %.4f; 5 m blocks: median %.3f dB, p90 %.3f dB, seam blocks within "
+        "1 dB %.4f of %zu\n",
+        name, median, db.share(), db.cells, db.seamShare(), blockMedian, blockP90,
+        double(seamBlocksWithin) / seamBlocks, seamBlocks);
     for (int band : {2, 3}) {
       const RasterF whole = readRasterF(w, band), mosaic = readRasterF(m, band);
       // Masks: share > 0.5 on both sides or on neither.
@@ -393,7 +397,7 @@ std::array<double, 2> groundPoint(const json& meta, double row, double col, doub
 
 TEST_F(BatchCity, RadarGeometryMosaicMatchesTheWholeCityOnTheSameLattice) {
   const RadarMosaic whole = readRadarMosaic(path("single"));
-  const std::vector<std::string> layers = {"intensity", "single", "double", "shadow",
+  const std::vector<std::string> layers = {"intensity", "single",    "double", "shadow",
                                            "layover",   "incidence", "height", "count"};
   EXPECT_EQ(whole.image.names.size(), layers.size());
   const double zMid = [] {
@@ -424,7 +428,8 @@ TEST_F(BatchCity, RadarGeometryMosaicMatchesTheWholeCityOnTheSameLattice) {
     std::vector<char> matched(n, 0);
     std::size_t owned = 0, valid = 0;
     for (const json& t : m.meta["mosaic"]["tiles"]) {
-      const ExrImage img = readExr(dir / "tiles" / t["tile"].get<std::string>() / "run/sar/image.exr");
+      const ExrImage img =
+          readExr(dir / "tiles" / t["tile"].get<std::string>() / "run/sar/image.exr");
       const long long dr = t["row_offset"], dc = t["col_offset"];
       owned += t["pixels"].get<std::size_t>();
       for (int r = 0; r < img.rows; ++r)
@@ -494,12 +499,13 @@ TEST_F(BatchCity, RadarGeometryMosaicMatchesTheWholeCityOnTheSameLattice) {
     EXPECT_GE(double(shadowAgree) / maskCells, 0.98);
     EXPECT_GE(double(layoverAgree) / maskCells, 0.98);
     EXPECT_GE(double(seamWithin) / seamPixels, 0.9);
-    std::printf("[ measured ] %s radar mosaic %d x %d: %zu common pixels, %zu gaps, %zu extra; "
-                "energy ratio %.4f; intensity median |d| %.3f dB, %.4f within 1 dB, seam pixels "
-                "(5 m) %.4f of %zu; shadow %.4f, layover %.4f agree\n",
-                name, m.image.rows, m.image.cols, common, gaps, extra, em / ew, median,
-                double(within) / diff.size(), double(seamWithin) / seamPixels, seamPixels,
-                double(shadowAgree) / maskCells, double(layoverAgree) / maskCells);
+    std::printf(
+        "[ measured ] %s radar mosaic %d x %d: %zu common pixels, %zu gaps, %zu extra; "
+        "energy ratio %.4f; intensity median |d| %.3f dB, %.4f within 1 dB, seam pixels "
+        "(5 m) %.4f of %zu; shadow %.4f, layover %.4f agree\n",
+        name, m.image.rows, m.image.cols, common, gaps, extra, em / ew, median,
+        double(within) / diff.size(), double(seamWithin) / seamPixels, seamPixels,
+        double(shadowAgree) / maskCells, double(layoverAgree) / maskCells);
   }
 }
 
@@ -543,9 +549,9 @@ TEST_F(BatchCity, AFailingTileIsReportedTheOthersFinishAndTheExitIsNonZero) {
   // A LAS whose header promises more points than the file holds.
   const std::string good = slurp(gCity->tiles[0]);
   std::ofstream(path("corrupt.las"), std::ios::binary) << good.substr(0, good.size() / 2);
-  const auto r = test::runLisar("batch " + path("scene.json").string() + " " +
-                                gCity->tiles[0].string() + " " + path("corrupt.las").string() +
-                                " -o " + path("failing").string());
+  const auto r =
+      test::runLisar("batch " + path("scene.json").string() + " " + gCity->tiles[0].string() + " " +
+                     path("corrupt.las").string() + " -o " + path("failing").string());
   EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
   EXPECT_NE(r.out.find("2 tiles: 1 done, 0 skipped (already done), 1 failed"), std::string::npos)
       << r.out;
@@ -659,9 +665,9 @@ TEST(BatchRealData, FourMockCollectionTilesLocally) {
   LISAR_REQUIRE_DATA(data);
   test::TempDir dir;
   writeJson(dir / "scene.json", json::object());
-  const auto r = test::runLisar("batch " + (dir / "scene.json").string() +
-                                tileArgs(realTiles(data)) + " -o " + (dir / "out").string() +
-                                " --jobs 2");
+  const auto r =
+      test::runLisar("batch " + (dir / "scene.json").string() + tileArgs(realTiles(data)) + " -o " +
+                     (dir / "out").string() + " --jobs 2");
   ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("4 tiles: 4 done"), std::string::npos) << r.out;
   expectSeamlessRealMosaic(dir / "out");

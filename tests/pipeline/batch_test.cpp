@@ -1,4 +1,6 @@
 // lisar batch, library level: buffer, plan, split, crop, workers, mosaic, Slurm scripts.
+#include "lisar/pipeline/batch.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,7 +14,6 @@
 #include "lisar/core/error.hpp"
 #include "lisar/core/raster.hpp"
 #include "lisar/lidar/io.hpp"
-#include "lisar/pipeline/batch.hpp"
 #include "test_support.hpp"
 
 namespace lisar::pipeline {
@@ -286,8 +287,7 @@ TEST(BatchRun, ProcessTileSkipsADoneTileAndRejectsABadIndex) {
     processTile(plan, 5);
     FAIL();
   } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()),
-              "batch: tile index 5 is out of range (the plan has 2 tiles)");
+    EXPECT_EQ(std::string(e.what()), "batch: tile index 5 is out of range (the plan has 2 tiles)");
   }
 }
 
@@ -337,9 +337,10 @@ TEST(BatchSlurm, ScriptsRunTheSamePerTileCommandAndTheMosaicAfterwards) {
   EXPECT_NE(a.str().find("#SBATCH --array=0-3\n"), std::string::npos) << a.str();
   EXPECT_NE(a.str().find("#SBATCH --partition=ci\n"), std::string::npos);
   EXPECT_NE(a.str().find("#SBATCH --mem=4G\n"), std::string::npos);
-  EXPECT_NE(a.str().find("exec '/opt/lisar/bin/lisar' batch --tile-index \"$SLURM_ARRAY_TASK_ID\" -o '" +
-                         out + "'\n"),
-            std::string::npos)
+  EXPECT_NE(
+      a.str().find("exec '/opt/lisar/bin/lisar' batch --tile-index \"$SLURM_ARRAY_TASK_ID\" -o '" +
+                   out + "'\n"),
+      std::string::npos)
       << a.str();
   EXPECT_NE(m.str().find("exec '/opt/lisar/bin/lisar' batch --mosaic-only -o '" + out + "'\n"),
             std::string::npos)

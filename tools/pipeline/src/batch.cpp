@@ -1,23 +1,23 @@
 // lisar batch: plan, per-tile processing (buffer, run, crop), worker threads, mosaic.
 #include "lisar/pipeline/batch.hpp"
 
+#include <fcntl.h>
 #include <gdal_priv.h>
 #include <gdal_utils.h>
 #include <spawn.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <fcntl.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <climits>
 #include <cmath>
-#include <limits>
 #include <condition_variable>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <set>
@@ -57,7 +57,9 @@ const std::vector<Product>& products() {
       {"dtm.tif", "dtm", true, {}},
       {"mesh/dsm.tif", "dsm", true, {}},
       {"roughness/sigma_h.tif", "sigma_h", true, {}},
-      {"products/geocoded.tif", "geocoded", false,
+      {"products/geocoded.tif",
+       "geocoded",
+       false,
        {"backscatter (beta0 dB)", "layover share", "shadow share"}},
   };
   return list;
@@ -397,7 +399,8 @@ void writePlan(const BatchPlan& plan) {
 BatchPlan readPlan(const fs::path& outDir) {
   const fs::path file = outDir / "batch.json";
   if (!fs::exists(file))
-    throw Error(concat(file.string(), ": no batch plan (run lisar batch SCENE TILES -o DIR first)"));
+    throw Error(
+        concat(file.string(), ": no batch plan (run lisar batch SCENE TILES -o DIR first)"));
   const json j = readJsonFile(file.string());
   BatchPlan plan;
   try {
@@ -457,8 +460,8 @@ TileResult processTile(const BatchPlan& plan, std::size_t index) {
     const fs::path input = dir / "input.las";
     PointCloud merged;  // the buffered input, kept for the radar lattice (no second read)
     const Extent wanted = tile.core.grown(plan.buffer(index));
-    std::fprintf(stderr, "batch: %s: h_max %.1f m, buffer %.1f m\n", tile.name.c_str(),
-                 tile.hMaxM, tile.bufferM);
+    std::fprintf(stderr, "batch: %s: h_max %.1f m, buffer %.1f m\n", tile.name.c_str(), tile.hMaxM,
+                 tile.bufferM);
     if (!fs::exists(input)) {  // atomic: present means complete
       bool crsSet = false;
       for (std::size_t j = 0; j < plan.tiles.size(); ++j) {
@@ -626,8 +629,8 @@ std::vector<fs::path> mosaicTiles(const BatchPlan& plan) {
     const char* vrtArgs[] = {"-resolution", "highest", nullptr};
     GDALBuildVRTOptions* vo = GDALBuildVRTOptionsNew(const_cast<char**>(vrtArgs), nullptr);
     int usageError = 0;
-    GDALDatasetH v = GDALBuildVRT(vrtTmp.c_str(), int(names.size()), nullptr, names.data(), vo,
-                                  &usageError);
+    GDALDatasetH v =
+        GDALBuildVRT(vrtTmp.c_str(), int(names.size()), nullptr, names.data(), vo, &usageError);
     GDALBuildVRTOptionsFree(vo);
     if (!v) throw Error(concat(vrt.string(), ": GDALBuildVRT failed: ", CPLGetLastErrorMsg()));
     GDALClose(v);
@@ -638,8 +641,9 @@ std::vector<fs::path> mosaicTiles(const BatchPlan& plan) {
     const fs::path tifTmp = dir / (std::string(p.name) + ".tmp.tif");
     GDALDatasetH src = GDALOpen(vrt.c_str(), GA_ReadOnly);
     if (!src) throw Error(concat(vrt.string(), ": cannot open the VRT"));
-    const char* tArgs[] = {"-of", "GTiff", "-co", "TILED=YES", "-co", "COMPRESS=DEFLATE",
-                           "-co", "BIGTIFF=IF_SAFER", nullptr};
+    const char* tArgs[] = {
+        "-of",  "GTiff", "-co", "TILED=YES", "-co", "COMPRESS=DEFLATE", "-co", "BIGTIFF=IF_SAFER",
+        nullptr};
     GDALTranslateOptions* to = GDALTranslateOptionsNew(const_cast<char**>(tArgs), nullptr);
     GDALDatasetH merged = GDALTranslate(tifTmp.c_str(), src, to, &usageError);
     GDALTranslateOptionsFree(to);
@@ -712,7 +716,8 @@ std::vector<fs::path> mosaicRadar(const BatchPlan& plan, std::string* note) {
       const double r0 = grid.at("azimuth0_m").get<double>() / g.azimuthSpacing;
       const double c0 = grid.at("range0_m").get<double>() / g.rangeSpacing;
       if (std::abs(r0 - std::round(r0)) > 1e-6 || std::abs(c0 - std::round(c0)) > 1e-6)
-        return skip(concat("tile ", plan.tiles[t.index].name, ": its radar grid is off the lattice"));
+        return skip(
+            concat("tile ", plan.tiles[t.index].name, ": its radar grid is off the lattice"));
       t.row0 = std::llround(r0);
       t.col0 = std::llround(c0);
       t.rows = grid.at("rows");
@@ -791,7 +796,7 @@ std::vector<fs::path> mosaicRadar(const BatchPlan& plan, std::string* note) {
   if (or1 < 0) return skip("no radar pixel has its ground point in a finished core");
   const int rows = int(or1 - or0 + 1), cols = int(oc1 - oc0 + 1);
   // Layers: a single run's, in its order, then any others the tiles have.
-  std::vector<std::string> names = {"intensity", "single", "double", "shadow",
+  std::vector<std::string> names = {"intensity", "single",    "double", "shadow",
                                     "layover",   "incidence", "height", "count"};
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::vector<std::vector<float>> layers;
@@ -806,7 +811,8 @@ std::vector<fs::path> mosaicRadar(const BatchPlan& plan, std::string* note) {
     if (k == 0) {
       std::vector<std::string> present;
       for (const auto& n : names)
-        if (std::find(img.names.begin(), img.names.end(), n) != img.names.end()) present.push_back(n);
+        if (std::find(img.names.begin(), img.names.end(), n) != img.names.end())
+          present.push_back(n);
       for (const auto& n : img.names)
         if (std::find(names.begin(), names.end(), n) == names.end()) present.push_back(n);
       names = present;
@@ -1002,7 +1008,8 @@ std::optional<std::string> parseSbatchJobId(const std::string& output) {
   std::string line;
   while (std::getline(in, line)) {
     const std::string id = line.substr(0, line.find(';'));
-    if (!id.empty() && std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    if (!id.empty() &&
+        std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; }))
       return id;
     // Non-parsable form: "Submitted batch job 123".
     const std::string prefix = "Submitted batch job ";
@@ -1028,8 +1035,8 @@ SlurmSubmission submitSlurm(const SlurmScripts& scripts) {
   auto submit = [](const std::string& args, const fs::path& script) {
     int rc = 0;
     // timeout: a wedged controller must never hang an unattended batch.
-    const std::string cmd = concat("timeout 120 sbatch --parsable ", args, " ",
-                                   shellQuote(script.string()));
+    const std::string cmd =
+        concat("timeout 120 sbatch --parsable ", args, " ", shellQuote(script.string()));
     std::string out = runCommand(cmd, &rc);
     const auto id = parseSbatchJobId(out);
     while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();

@@ -42,30 +42,30 @@ struct Extent {
 };
 
 struct BatchTile {
-  std::string name;         // unique, from the file name
+  std::string name;  // unique, from the file name
   std::filesystem::path input;
-  Extent bounds;            // of the points (tile units)
-  Extent core;              // bounds snapped to the core lattice (tile units)
+  Extent bounds;  // of the points (tile units)
+  Extent core;    // bounds snapped to the core lattice (tile units)
   std::uint64_t points = 0;
   double zLow = 0, zHigh = 0;  // 1st and 99.9th percentile of z (metres)
   // This tile's h_max: the largest height spread (zHigh - zLow) of the tiles whose tallest
   // object can reach its core (its own, and each neighbour's whose extent lies within that
   // neighbour's reach, batchBufferM of its spread); and the buffer it gives (metres).
   double hMaxM = 0, bufferM = 0;
-  std::string error;        // non-empty: the tile could not be read when planning
+  std::string error;  // non-empty: the tile could not be read when planning
 };
 
 struct BatchPlan {
-  nlohmann::json scene;             // the user's scene (input and output are set per tile)
-  std::filesystem::path baseDir;    // relative scene paths resolve here
+  nlohmann::json scene;           // the user's scene (input and output are set per tile)
+  std::filesystem::path baseDir;  // relative scene paths resolve here
   std::filesystem::path outDir;
-  double unitToMetre = 1;           // horizontal unit of the tiles
+  double unitToMetre = 1;  // horizontal unit of the tiles
   double incidenceDeg = 35;
-  double groundWindowM = 18;        // ground.smrf.max_window
-  double hMaxM = 0;                 // from the data: the largest tile h_max
-  double bufferM = 0;               // the largest tile buffer, metres
-  double gridM = 1;                 // DTM cell
-  double coreGrid = 1;              // lattice the cores are snapped to (tile units)
+  double groundWindowM = 18;  // ground.smrf.max_window
+  double hMaxM = 0;           // from the data: the largest tile h_max
+  double bufferM = 0;         // the largest tile buffer, metres
+  double gridM = 1;           // DTM cell
+  double coreGrid = 1;        // lattice the cores are snapped to (tile units)
   std::vector<BatchTile> tiles;
 
   // Tile i's buffer in tile units.
@@ -140,8 +140,9 @@ std::vector<std::filesystem::path> mosaicRadar(const BatchPlan& plan, std::strin
 std::string formatSummary(const std::vector<TileResult>& results, double seconds);
 nlohmann::json summaryJson(const std::vector<TileResult>& results, double seconds);
 
-// Splits a LAS file into n×n tiles of equal extent by x/y (tests, benchmarks): dir/<stem>_<i>_<j>.las
-// (i column, j row); cells are aligned to multiples of `align` (tile units) when align > 0.
+// Splits a LAS file into n×n tiles of equal extent by x/y (tests, benchmarks):
+// dir/<stem>_<i>_<j>.las (i column, j row); cells are aligned to multiples of `align` (tile units)
+// when align > 0.
 std::vector<std::filesystem::path> splitLasIntoTiles(const std::filesystem::path& las, int n,
                                                      const std::filesystem::path& dir,
                                                      double align = 0);
@@ -156,7 +157,7 @@ struct SlurmOptions {
   std::string partition;             // empty: the cluster's default
   std::string timeLimit = "02:00:00";
   int cpusPerTask = 1;
-  std::string memory;                // e.g. "4G"; empty: the default
+  std::string memory;  // e.g. "4G"; empty: the default
 };
 struct SlurmScripts {
   std::filesystem::path array, mosaic;
