@@ -15,7 +15,7 @@ namespace rough = lisar::roughness;
 
 struct Opts {
   std::string in, dtm, out, crs, regions = "grid:10", bands = "X,C,S,L,P", surface = "first";
-  std::string idField, layer;
+  std::string idField, layer, materials;
   rough::EstimateOptions estimate;
   rough::OutputOptions output;
 };
@@ -77,6 +77,8 @@ lisar::tools::Action setup(CLI::App& sub) {
   sub.add_option("--canopy-percentile", o->estimate.canopyPercentile,
                  "Percentile of the canopy-surface cells taken as canopy height")
       ->capture_default_str();
+  sub.add_option("--materials", o->materials,
+                 "JSON file overriding material parameters, e.g. {\"smooth\": {\"k\": 0.02}}");
   sub.add_option("--id-field", o->idField, "Polygon attribute used as the region id");
   sub.add_option("--layer", o->layer, "Layer of the polygon file (default: the first)");
   sub.add_option("--threads", o->estimate.threads, "Worker threads (0: all cores)")
@@ -89,6 +91,7 @@ lisar::tools::Action setup(CLI::App& sub) {
     rough::validateIncidence(o->output.incidenceDeg);
     o->estimate.surface = rough::parseSurfacePoints(o->surface);
     o->estimate.regions = rough::RegionSpec::parse(o->regions);
+    if (!o->materials.empty()) o->output.materials = rough::readMaterialOverrides(o->materials);
     lisar::ReadOptions read;
     if (!o->crs.empty()) read.crsOverride = lisar::Crs::fromUserString(o->crs);
     const lisar::PointCloud cloud = lisar::readPointCloud(o->in, read);

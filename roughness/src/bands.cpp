@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "lisar/core/error.hpp"
+#include "lisar/core/json_options.hpp"
 
 namespace lisar::roughness {
 
@@ -77,6 +78,41 @@ const std::vector<Material>& roughnessMaterials() {
       {"vegetation", 0.12, 1.0, 0.0, 1.0, 0.0},
   };
   return materials;
+}
+
+std::vector<Material> readMaterialOverrides(const std::string& path) {
+  std::vector<Material> table = roughnessMaterials();
+  const nlohmann::json doc = readJsonFile(path);
+  if (!doc.is_object())
+    throw Error(concat(path, ": materials: expected an object keyed by material name"));
+  std::vector<const char*> names;
+  for (const Material& m : table) names.push_back(m.name.c_str());
+  for (const auto& [name, value] : doc.items()) {
+    auto it = std::find_if(table.begin(), table.end(),
+                           [&](const Material& m) { return m.name == name; });
+    if (it == table.end()) {
+      std::string allowed;
+      for (const Material& m : table) allowed += (allowed.empty() ? "" : ", ") + m.name;
+      throw Error(concat(path, ": unknown material '", name, "' (allowed: ", allowed, ")"));
+    }
+    const std::string context = concat(path, ": ", name);
+    if (!value.is_object()) throw Error(concat(context, ": expected an object"));
+    rejectUnknownKeys(value, {"k", "b", "s", "r", "dominant"}, context);
+    readOptional(value, "k", it->k, context);
+    readOptional(value, "b", it->b, context);
+    readOptional(value, "s", it->s, context);
+    readOptional(value, "r", it->r, context);
+    readOptional(value, "dominant", it->dominant, context);
+    auto check = [&](const char* key, double v, bool ok, const char* what) {
+      if (!std::isfinite(v) || !ok) throw Error(concat(context, ": ", key, " = ", v, " must be ", what));
+    };
+    check("k", it->k, it->k >= 0, ">= 0");
+    check("s", it->s, it->s >= 0, ">= 0");
+    check("b", it->b, it->b > 0, "> 0");
+    check("r", it->r, it->r > 0, "> 0");
+    check("dominant", it->dominant, it->dominant >= 0 && it->dominant <= 1, "in [0, 1]");
+  }
+  return table;
 }
 
 int materialFor(bool estimated, bool vegetated, SurfaceClass sigmaClass) {

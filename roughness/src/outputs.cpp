@@ -411,7 +411,10 @@ std::vector<std::filesystem::path> writeRoughnessOutputs(const RoughnessResult& 
     doc["incidence_deg"] = options.incidenceDeg;
     doc["noise_floor_m"] = options.noiseFloorM;
     nlohmann::json list = nlohmann::json::array(), names = nlohmann::json::array();
-    for (const Material& m : roughnessMaterials()) {
+    if (options.materials.size() != roughnessMaterials().size())
+      throw Error(concat("materials: ", options.materials.size(), " entries, expected ",
+                         roughnessMaterials().size()));
+    for (const Material& m : options.materials) {
       list.push_back({{"k", m.k}, {"b", m.b}, {"s", m.s}, {"r", m.r}, {"dominant", m.dominant}});
       names.push_back(m.name);
     }

@@ -1,5 +1,6 @@
 // Band criteria and the roughness -> material mapping.
 #include <cmath>
+#include <fstream>
 #include <numbers>
 
 #include "lisar/core/error.hpp"
@@ -84,6 +85,43 @@ TEST(RoughnessBands, MaterialsFollowTheClassAndVegetation) {
   EXPECT_EQ(materialFor(true, false, SurfaceClass::Rough), kMaterialRough);
   EXPECT_EQ(materialFor(true, true, SurfaceClass::Smooth), kMaterialVegetation);
   EXPECT_EQ(materialFor(false, false, SurfaceClass::None), kMaterialNoEstimate);
+}
+
+
+TEST(RoughnessMaterials, OverrideFileReplacesOnlyTheGivenParameters) {
+  test::TempDir dir;
+  auto write = [&](const std::string& text) {
+    std::ofstream(dir / "m.json") << text;
+    return (dir / "m.json").string();
+  };
+  const auto table =
+      readMaterialOverrides(write(R"({"smooth": {"k": 0.02}, "vegetation": {"dominant": 0.1}})"));
+  ASSERT_EQ(table.size(), roughnessMaterials().size());
+  EXPECT_EQ(table[kMaterialSmooth].k, 0.02);
+  EXPECT_EQ(table[kMaterialSmooth].s, roughnessMaterials()[kMaterialSmooth].s);
+  EXPECT_EQ(table[kMaterialVegetation].dominant, 0.1);
+  EXPECT_EQ(table[kMaterialRough].k, roughnessMaterials()[kMaterialRough].k);
+  const std::string path = (dir / "m.json").string();
+  try {
+    readMaterialOverrides(write(R"({"glass": {"k": 1}})"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), path + ": unknown material 'glass' (allowed: no_estimate, "
+                                            "smooth, intermediate, rough, vegetation)");
+  }
+  try {
+    readMaterialOverrides(write(R"({"rough": {"kk": 1}})"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": rough: unknown key 'kk'"), std::string::npos)
+        << e.what();
+  }
+  try {
+    readMaterialOverrides(write(R"({"rough": {"dominant": 1.5}})"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), path + ": rough: dominant = 1.5 must be in [0, 1]");
+  }
 }
 
 }  // namespace

@@ -59,6 +59,12 @@ struct Material {
 // reflects away from a monostatic sensor except at normal incidence, a rough one scatters back
 // diffusely with Rayleigh speckle.
 const std::vector<Material>& roughnessMaterials();
+// The table with overrides from a JSON file (`lisar roughness --materials FILE`): an object keyed
+// by material name, each value an object with any of "k", "b", "s", "r", "dominant", e.g.
+// {"smooth": {"k": 0.02}, "vegetation": {"dominant": 0.1}}; the rest keep their defaults.
+// Unknown names or keys, wrong types and values out of range (k, s >= 0; b, r > 0; dominant in
+// [0, 1]) are errors naming the file and the key.
+std::vector<Material> readMaterialOverrides(const std::string& path);
 enum MaterialId : int {
   kMaterialNoEstimate = 0,
   kMaterialSmooth = 1,

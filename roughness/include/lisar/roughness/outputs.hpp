@@ -21,6 +21,7 @@ struct OutputOptions {
   double incidenceDeg = 35.0;  // scene incidence for the band criteria
   double noiseFloorM = 0.05;   // sigma_h at or below: "below noise floor"
   bool exr = false;            // also roughness.exr (float32 layers)
+  std::vector<Material> materials = roughnessMaterials();  // written to materials.json
 };
 
 // Class of a region at a band, with the noise-floor test: None when not estimated,
