@@ -19,7 +19,9 @@ struct Opts {
 
 lisar::tools::Action setup(CLI::App& sub) {
   auto o = std::make_shared<Opts>();
-  sub.add_option("mesh", o->mesh, "Mesh (PLY; face property `material` indexes the materials)");
+  sub.add_option("mesh", o->mesh,
+                 "Mesh (PLY; face property `material` indexes the materials; vertex property "
+                 "`ground_z`, when present, is the local ground the double bounce mirrors in)");
   sub.add_option("--sensor", o->sensor, "Sensor file (JSON)");
   sub.add_option("-o,--output", o->out, "Output directory");
   sub.add_option("--device", o->device,
@@ -42,9 +44,10 @@ lisar::tools::Action setup(CLI::App& sub) {
     const lisar::SarImage image = lisar::simulate(mesh, sensor, *renderer, &stats);
     lisar::writeSimulationOutputs(o->out, image, sensor, stats);
     std::printf(
-        "simulate: %d x %d pixels (azimuth x range), %zu triangles (%zu degenerate skipped), "
-        "%.3f s (upload %.3f, render %.3f, read-back %.3f, scatter %.3f) on %s\n",
-        image.grid.rows, image.grid.cols, stats.triangles, stats.degenerate, stats.totalS,
+        "simulate: %d x %d pixels (azimuth x range), %zu triangles (%zu degenerate skipped, %zu "
+        "ground, %s), %.3f s (upload %.3f, render %.3f, read-back %.3f, scatter %.3f) on %s\n",
+        image.grid.rows, image.grid.cols, stats.triangles, stats.degenerate, stats.groundFaces,
+        mesh.groundZ.empty() ? "one ground plane" : "local ground from ground_z", stats.totalS,
         stats.uploadS, stats.renderS, stats.readbackS, stats.scatterS, stats.renderer.c_str());
     return 0;
   };

@@ -250,7 +250,7 @@ TriangleMesh readPly(const std::filesystem::path& path) {
   for (const PlyElement& element : elements) {
     const bool isVertex = element.name == "vertex";
     const bool isFace = element.name == "face";
-    int xi = -1, yi = -1, zi = -1, indicesAt = -1, materialAt = -1, roughnessAt = -1,
+    int xi = -1, yi = -1, zi = -1, groundAt = -1, indicesAt = -1, materialAt = -1, roughnessAt = -1,
         dominantAt = -1;
     for (int i = 0; i < static_cast<int>(element.properties.size()); ++i) {
       const auto& p = element.properties[i];
@@ -258,6 +258,7 @@ TriangleMesh readPly(const std::filesystem::path& path) {
         if (p.name == "x") xi = i;
         if (p.name == "y") yi = i;
         if (p.name == "z") zi = i;
+        if (p.name == "ground_z") groundAt = i;
       }
       if (isFace) {
         if (p.isList && (p.name == "vertex_indices" || p.name == "vertex_index")) indicesAt = i;
@@ -272,6 +273,7 @@ TriangleMesh readPly(const std::filesystem::path& path) {
       if (element.count > std::numeric_limits<std::uint32_t>::max())
         throw Error(concat(file, ": too many vertices (", element.count, ")"));
       mesh.vertices.reserve(element.count);
+      if (groundAt >= 0) mesh.groundZ.reserve(element.count);
       haveVertices = true;
       vertexCount = element.count;
     }
@@ -308,6 +310,7 @@ TriangleMesh readPly(const std::filesystem::path& path) {
         if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
           reader.fail("coordinate is not finite");
         mesh.vertices.push_back(p);
+        if (groundAt >= 0) mesh.groundZ.push_back(scalars[groundAt]);  // NaN: unknown
       } else if (isFace) {
         if (polygon.size() < 3)
           reader.fail(concat("polygon has ", polygon.size(), " vertices (need at least 3)"));
@@ -337,6 +340,9 @@ void writePly(const std::filesystem::path& path, const TriangleMesh& mesh, PlyEn
   checkAttribute(mesh.material.size(), "material");
   checkAttribute(mesh.roughness.size(), "roughness");
   checkAttribute(mesh.dominant.size(), "dominant");
+  if (!mesh.groundZ.empty() && mesh.groundZ.size() != mesh.vertices.size())
+    throw Error(concat(file, ": vertex attribute 'ground_z' has ", mesh.groundZ.size(),
+                       " values for ", mesh.vertices.size(), " vertices"));
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
     for (double c : mesh.vertices[i])
       if (!std::isfinite(c))
@@ -356,6 +362,8 @@ void writePly(const std::filesystem::path& path, const TriangleMesh& mesh, PlyEn
   if (!mesh.crsWkt.empty()) out += "comment crs " + oneLine(mesh.crsWkt) + "\n";
   out += concat("element vertex ", mesh.vertices.size(), "\n");
   out += "property double x\nproperty double y\nproperty double z\n";
+  const bool ground = !mesh.groundZ.empty();
+  if (ground) out += "property double ground_z\n";
   out += concat("element face ", nf, "\n");
   out += "property list uchar int vertex_indices\n";
   if (!mesh.material.empty()) out += "property int material\n";
@@ -364,8 +372,10 @@ void writePly(const std::filesystem::path& path, const TriangleMesh& mesh, PlyEn
   out += "end_header\n";
 
   if (binary) {
-    for (const auto& v : mesh.vertices)
-      for (double c : v) putBinary(out, c);
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+      for (double c : mesh.vertices[i]) putBinary(out, c);
+      if (ground) putBinary(out, mesh.groundZ[i]);
+    }
     for (std::size_t i = 0; i < nf; ++i) {
       out.push_back(char(3));
       for (std::uint32_t v : mesh.faces[i]) putBinary(out, static_cast<std::int32_t>(v));
@@ -376,7 +386,12 @@ void writePly(const std::filesystem::path& path, const TriangleMesh& mesh, PlyEn
   } else {
     std::ostringstream text;
     text.precision(17);  // round-trips doubles exactly
-    for (const auto& v : mesh.vertices) text << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+      const auto& v = mesh.vertices[i];
+      text << v[0] << ' ' << v[1] << ' ' << v[2];
+      if (ground) text << ' ' << mesh.groundZ[i];
+      text << '\n';
+    }
     for (std::size_t i = 0; i < nf; ++i) {
       const auto& f = mesh.faces[i];
       text << "3 " << f[0] << ' ' << f[1] << ' ' << f[2];

@@ -1,9 +1,19 @@
 #include "lisar/mesh/triangle_mesh.hpp"
 
+#include <limits>
+
 namespace lisar {
 
 void TriangleMesh::append(const TriangleMesh& other) {
   const auto base = static_cast<std::uint32_t>(vertices.size());
+  if (!groundZ.empty() || !other.groundZ.empty()) {  // per vertex; unknown (NaN) where lacking
+    const double unknown = std::numeric_limits<double>::quiet_NaN();
+    groundZ.resize(vertices.size(), unknown);
+    if (other.groundZ.empty())
+      groundZ.resize(vertices.size() + other.vertices.size(), unknown);
+    else
+      groundZ.insert(groundZ.end(), other.groundZ.begin(), other.groundZ.end());
+  }
   const std::size_t oldFaces = faces.size();
   vertices.insert(vertices.end(), other.vertices.begin(), other.vertices.end());
   for (const auto& f : other.faces) faces.push_back({f[0] + base, f[1] + base, f[2] + base});

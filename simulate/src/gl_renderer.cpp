@@ -11,6 +11,11 @@
 //      visible hit is mirror-plane ground or nothing (the ray met no real facet first): the
 //      sample went sensor -> ground -> facet and returns at (r(P) + r(P')) / 2 = range of the
 //      point's foot in the ground plane (only mirrored faces near such samples are drawn).
+//      With a per-vertex ground height (TriangleMesh::groundZ) the plane is local: each vertex
+//      is mirrored in its own ground height, a face is ground when every vertex lies within the
+//      tolerance of its own, and the foot is taken at the face's ground interpolated at the
+//      sample (affine over the mirrored face's view position); a mirrored point nearer than the
+//      visible ground counts nothing (the ray has not reached the ground yet).
 // The scatter of one pass runs on worker threads while the GL thread draws the next; it is split
 // by grid rows, so the image is the same bits for any number of threads.
 #include <algorithm>
@@ -41,12 +46,14 @@ double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[
 // d = -u.p; it is read back from the depth buffer, so each pass writes one colour (the face id).
 const char* kVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;  // relative to the scene origin
+layout(location = 1) in float groundZ2;  // per vertex: twice its local ground height (relative)
 uniform mat4 clipFromScene;
 uniform float mirrorZ2;  // twice the ground height (relative)
 uniform int mirrored;
+uniform int localGround;  // 1: mirror in groundZ2, 0: in mirrorZ2
 void main() {
   vec3 p = position;
-  if (mirrored == 1) p.z = mirrorZ2 - p.z;
+  if (mirrored == 1) p.z = (localGround == 1 ? groundZ2 : mirrorZ2) - p.z;
   gl_Position = clipFromScene * vec4(p, 1.0);
 }
 )";
@@ -83,6 +90,16 @@ struct PreparedScene {
   // sample count of a triangle cropped by an explicit grid).
   std::vector<float> projectedArea, projectedMirrorArea;
   double groundZRel = 0;
+  // Local ground (only when the mesh has groundZ): per vertex, its ground height (relative) and
+  // twice it as uploaded; per face, g = a x + b y + c over the mirrored face's view position
+  // (x azimuth, y elevation, relative), for the foot of a double-bounce sample.
+  std::vector<double> groundRel;
+  std::vector<float> groundZ2;
+  std::vector<std::array<float, 3>> footPlane;
+  bool local() const { return !groundRel.empty(); }
+  double groundOf(std::uint32_t v) const { return local() ? groundRel[v] : groundZRel; }
+  // A vertex's z mirrored in its ground (the single plane when there is no local ground).
+  double mirroredZ(std::uint32_t v) const { return 2 * groundOf(v) - vertices[3 * v + 2]; }
   std::size_t degenerate = 0, ground = 0;
 };
 
@@ -228,6 +245,8 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
     throw Error(concat("mesh: ", mesh.material.size(), " material values for ", nf, " faces"));
   if (!mesh.dominant.empty() && mesh.dominant.size() != nf)
     throw Error(concat("mesh: ", mesh.dominant.size(), " dominant values for ", nf, " faces"));
+  if (!mesh.groundZ.empty() && mesh.groundZ.size() != nv)
+    throw Error(concat("mesh: ", mesh.groundZ.size(), " ground_z values for ", nv, " vertices"));
   double sum[3] = {0, 0, 0}, minZ = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < nv; ++i) {
     for (int k = 0; k < 3; ++k) {
@@ -249,6 +268,21 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
     }
   const double groundZ = sensor.groundHeightM ? *sensor.groundHeightM : (nv ? minZ : 0.0);
   scene.groundZRel = groundZ - scene.origin[2];
+  // Per-vertex ground: unknown (NaN) values fall back to the single plane.
+  auto groundAbs = [&](std::uint32_t v) {
+    return mesh.groundZ.empty() || std::isnan(mesh.groundZ[v]) ? groundZ : mesh.groundZ[v];
+  };
+  if (!mesh.groundZ.empty()) {
+    scene.groundRel.resize(nv);
+    scene.groundZ2.resize(nv);
+    for (std::size_t i = 0; i < nv; ++i) {
+      const double gv = groundAbs(std::uint32_t(i));
+      if (!std::isfinite(gv)) throw Error(concat("mesh: vertex ", i, ": ground_z is not finite"));
+      scene.groundRel[i] = gv - scene.origin[2];
+      scene.groundZ2[i] = static_cast<float>(2 * scene.groundRel[i]);
+    }
+    if (sensor.doubleBounce) scene.footPlane.assign(nf, {0.f, 0.f, 0.f});
+  }
   const double groundReflectivity =
       std::min(1.0, sensor.materials[static_cast<std::size_t>(sensor.groundMaterial)].s);
   const double sampleArea = view.dx * view.dy / cellArea;
@@ -316,7 +350,8 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
       kind[fi] = std::uint8_t(kValid | (facing ? kFacing : 0));
       bool isGround = true;
       for (std::uint32_t v : face)
-        isGround = isGround && std::abs(mesh.vertices[v][2] - groundZ) <= sensor.groundToleranceM;
+        isGround =
+            isGround && std::abs(mesh.vertices[v][2] - groundAbs(v)) <= sensor.groundToleranceM;
       if (isGround) {
         kind[fi] |= kGround;
         scene.isGround[fi] = 1;
@@ -331,6 +366,25 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
           scene.doublePower[fi] =
               static_cast<float>(groundReflectivity * material.specular(nh) * area / cellArea);
         kind[fi] |= kDouble;
+        if (scene.local()) {
+          // The face's ground as an affine function of the mirrored face's view position
+          // (exact for the vertices; an edge-on face, which gets no sample, takes the mean).
+          double x[3], y[3], gz[3];
+          for (int q = 0; q < 3; ++q) {
+            const std::uint32_t v = face[q];
+            const Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1], scene.mirroredZ(v)};
+            x[q] = g.azimuth(p), y[q] = g.elevation(p), gz[q] = scene.groundRel[v];
+          }
+          const double x1 = x[1] - x[0], y1 = y[1] - y[0], x2 = x[2] - x[0], y2 = y[2] - y[0];
+          const double g1 = gz[1] - gz[0], g2 = gz[2] - gz[0], det = x1 * y2 - x2 * y1;
+          const double size = std::max({x1 * x1 + y1 * y1, x2 * x2 + y2 * y2, 1e-300});
+          if (std::abs(det) > 1e-9 * size) {
+            const double ga = (g1 * y2 - g2 * y1) / det, gb = (x1 * g2 - x2 * g1) / det;
+            scene.footPlane[fi] = {float(ga), float(gb), float(gz[0] - ga * x[0] - gb * y[0])};
+          } else {
+            scene.footPlane[fi] = {0.f, 0.f, float((gz[0] + gz[1] + gz[2]) / 3)};
+          }
+        }
       }
     }
   };
@@ -370,7 +424,7 @@ std::uint32_t countSamples(const PreparedScene& scene, const std::array<std::uin
   for (int k = 0; k < 3; ++k) {
     const std::uint32_t v = face[k];
     Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1], scene.vertices[3 * v + 2]};
-    if (mirrored) p[2] = 2 * scene.groundZRel - p[2];
+    if (mirrored) p[2] = scene.mirroredZ(v);
     x[k] = (g.azimuth(p) - view.xLo) / view.dx - 0.5;  // sample i sits at x = i
     y[k] = (g.elevation(p) - view.yLo) / view.dy - 0.5;
   }
@@ -434,13 +488,13 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   for (std::size_t i = 0; i < nv; ++i) {
     for (int m = 0; m < (mirror ? 2 : 1); ++m) {
       Vec3 p{scene.vertices[3 * i], scene.vertices[3 * i + 1], scene.vertices[3 * i + 2]};
-      if (m == 1) p[2] = 2 * scene.groundZRel - p[2];
+      if (m == 1) p[2] = scene.mirroredZ(std::uint32_t(i));
       const double x = g.azimuth(p), y = g.elevation(p), d = g.slantRange(p);
       xMin = std::min(xMin, x), xMax = std::max(xMax, x);
       yMin = std::min(yMin, y), yMax = std::max(yMax, y);
       dMin = std::min(dMin, d), dMax = std::max(dMax, d);
       // Single bounce at d; double bounce at the foot's range.
-      const double foot = d + std::cos(g.theta) * (p[2] - scene.groundZRel);
+      const double foot = d + std::cos(g.theta) * (p[2] - scene.groundOf(std::uint32_t(i)));
       const double r1 = s * d, r2 = m == 1 ? s * foot : r1;
       rMin = std::min({rMin, r1, r2}), rMax = std::max({rMax, r1, r2});
     }
@@ -539,6 +593,15 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                 scene.vertices.data(), GL_STATIC_DRAW);
   gl.EnableVertexAttribArray(0);
   gl.VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+  GLuint groundBuffer = 0;
+  if (scene.local()) {  // attribute 1 stays disabled (a constant, unused) without local ground
+    gl.GenBuffers(1, &groundBuffer);
+    gl.BindBuffer(GL_ARRAY_BUFFER, groundBuffer);
+    gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(scene.groundZ2.size() * sizeof(float)),
+                  scene.groundZ2.data(), GL_STATIC_DRAW);
+    gl.EnableVertexAttribArray(1);
+    gl.VertexAttribPointer(1, 1, GL_FLOAT, GL_FALSE, 0, nullptr);
+  }
   const std::vector<std::uint32_t> emptyList;
   const std::vector<std::uint32_t>* indexLists[3] = {&scene.visibleIdx, &emptyList,
                                                      &scene.doubleIdx};
@@ -556,10 +619,12 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   const GLint uClip = gl.GetUniformLocation(program_, "clipFromScene");
   const GLint uMirrorZ2 = gl.GetUniformLocation(program_, "mirrorZ2");
   const GLint uMirrored = gl.GetUniformLocation(program_, "mirrored");
+  const GLint uLocalGround = gl.GetUniformLocation(program_, "localGround");
   const GLint uIdBase = gl.GetUniformLocation(program_, "idBase");
   const GLint uPeel = gl.GetUniformLocation(program_, "peel");
   const GLint uPeelEps = gl.GetUniformLocation(program_, "peelEpsilon");
   gl.Uniform1f(uMirrorZ2, float(2 * scene.groundZRel));
+  gl.Uniform1i(uLocalGround, scene.local() ? 1 : 0);
   gl.Uniform1f(uPeelEps, float((1e-3 + 1e-5 * (view.dHi - view.dLo)) / (view.dHi - view.dLo)));
   gl.Enable(GL_DEPTH_TEST);
   gl.DepthFunc(GL_LESS);
@@ -681,6 +746,10 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     return inside ? std::size_t(centre) : kOutside;
   };
 
+  // Window-depth slack of the local-ground test (a mirrored point at the ground itself, as the
+  // foot of a wall, must not be lost to float rounding of the two passes' depths).
+  const float localDepthSlack =
+      float((1e-3 + 1e-5 * (view.dHi - view.dLo)) / (view.dHi - view.dLo));
   // Scatter of one pass's samples in view columns [iBegin, iEnd) of a tile, rows of the
   // read-back bottom-up = increasing y. Every output cell of these columns belongs to grid rows
   // that no other range touches, and each range runs in the serial order: the sums are the
@@ -691,6 +760,8 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     const float* depths = acc_.depths[kind].data();
     const double depthSpan = view.dHi - view.dLo;
     const std::uint32_t* visibleIds = acc_.ids[0].data();
+    const float* visibleDepths = acc_.depths[0].data();
+    const bool local = scene.local();
     std::vector<double>& outsideRows = acc_.rowOutside[kind];
     for (int j = 0; j < th; ++j) {
       const double y = y0 + (j + 0.5) * view.dy;
@@ -738,7 +809,16 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
           if (power <= 0) continue;
           // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
           const double zMirrored = y * sinT - d * cosT;
-          const double foot = d + cosT * (zMirrored - scene.groundZRel);
+          double ground = scene.groundZRel;
+          if (local) {
+            // Local planes: the mirrored point must lie behind the visible ground, and the
+            // foot is at the face's ground under the sample.
+            if (visible && depths[at] < visibleDepths[at] - localDepthSlack) continue;
+            const auto& plane = scene.footPlane[face];
+            const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
+            ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
+          }
+          const double foot = d + cosT * (zMirrored - ground);
           const std::size_t c = spread(
               s * foot, 0.0, [](std::size_t, double) {}, power, outside);
           if (c == kOutside) continue;
@@ -768,8 +848,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     double x[3], y[3];
     for (int c = 0; c < 3; ++c) {
       const std::uint32_t v = face[c];
-      const Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1],
-                   2 * scene.groundZRel - scene.vertices[3 * v + 2]};
+      const Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1], scene.mirroredZ(v)};
       x[c] = (g.azimuth(p) - view.xLo) / view.dx - 0.5 - double(tx);  // tile sample i at x = i
       y[c] = (g.elevation(p) - view.yLo) / view.dy - 0.5 - double(ty);
     }
@@ -946,6 +1025,10 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   normalize();  // joins the count thread when nothing was drawn
   gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
   gl.DeleteBuffers(4, buffers);
+  if (groundBuffer) {
+    gl.DeleteBuffers(1, &groundBuffer);
+    gl.BindVertexArray(0);
+  }
   gl.DeleteVertexArrays(1, &vao);
 
   // Layers from the sums (per cell: any split of the cells gives the same bits).

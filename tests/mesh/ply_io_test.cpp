@@ -4,8 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 #include "lisar/core/error.hpp"
 #include "test_support.hpp"
@@ -205,6 +207,52 @@ TEST(PlyIo, WriterRejectsInconsistentMeshWithoutLeavingAFile) {
   EXPECT_THROW(writePly(p, mesh), Error);
   EXPECT_FALSE(std::filesystem::exists(p));
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
+}
+
+TEST(PlyIo, GroundZVertexPropertyRoundTripsAndAppends) {
+  test::TempDir dir;
+  TriangleMesh mesh = utmSquare();
+  mesh.groundZ = {250.25, 251.0, std::numeric_limits<double>::quiet_NaN(), 249.5};
+  for (PlyEncoding encoding : {PlyEncoding::Binary, PlyEncoding::Ascii}) {
+    writePly(dir / "g.ply", mesh, encoding);
+    const TriangleMesh back = readPly(dir / "g.ply");
+    expectSame(mesh, back);
+    ASSERT_EQ(back.groundZ.size(), 4u);
+    EXPECT_EQ(back.groundZ[0], 250.25);
+    EXPECT_EQ(back.groundZ[1], 251.0);
+    EXPECT_TRUE(std::isnan(back.groundZ[2]));  // unknown stays unknown
+    EXPECT_EQ(back.groundZ[3], 249.5);
+  }
+  // Binary: the property in the header, 8 more bytes per vertex; absent, nothing is read.
+  writePly(dir / "with.ply", mesh);
+  writePly(dir / "without.ply", utmSquare());
+  EXPECT_EQ(std::filesystem::file_size(dir / "with.ply") -
+                std::filesystem::file_size(dir / "without.ply"),
+            std::string("property double ground_z\n").size() + 4 * 8);
+  EXPECT_TRUE(readPly(dir / "without.ply").groundZ.empty());
+  // A wrong count is refused, naming the file.
+  TriangleMesh bad = utmSquare();
+  bad.groundZ = {1.0};
+  try {
+    writePly(dir / "bad.ply", bad);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(
+        std::string(e.what()),
+        (dir / "bad.ply").string() + ": vertex attribute 'ground_z' has 1 values for 4 vertices");
+  }
+  // Append: vertices of a side without ground_z get NaN (unknown).
+  TriangleMesh merged = utmSquare();
+  merged.append(mesh);
+  merged.append(utmSquare());
+  ASSERT_EQ(merged.groundZ.size(), 12u);
+  EXPECT_TRUE(std::isnan(merged.groundZ[0]) && std::isnan(merged.groundZ[3]));
+  EXPECT_EQ(merged.groundZ[4], 250.25);
+  EXPECT_EQ(merged.groundZ[7], 249.5);
+  EXPECT_TRUE(std::isnan(merged.groundZ[11]));
+  TriangleMesh plain = utmSquare();
+  plain.append(utmSquare());
+  EXPECT_TRUE(plain.groundZ.empty());
 }
 
 }  // namespace

@@ -548,5 +548,110 @@ TEST(Renderer, EmptyMeshGivesAnEmptyOneByOneImage) {
   EXPECT_EQ(image.intensity[0], 0.f);
 }
 
+// Local mirror plane (TriangleMesh::groundZ): a box of height h on ground rising 5 % along
+// azimuth (z = z0 + 0.05 y), its foot and roof following the slope, every vertex's ground
+// given. The single plane (lowest vertex) finds no ground here; the local one must give the
+// flat box's dihedral: at the wall foot's slant range of each azimuth line, with the energy
+// s_g s_w h L.
+struct SlopedBoxScene {
+  double h = 20, theta = 35 * kDeg, z0 = 12, slope = 0.05;
+  TriangleMesh mesh;
+  SensorConfig sensor;
+  double ground(double y) const { return z0 + slope * y; }
+  SlopedBoxScene() {
+    auto P = [&](double x, double y, double above) { return Vec3{x, y, ground(y) + above}; };
+    addQuad(mesh, P(0, 0, 0), P(300, 0, 0), P(300, 100, 0), P(0, 100, 0), 0);
+    const double x0 = 100, y0 = 20, x1 = 140, y1 = 80;
+    addQuad(mesh, P(x0, y0, 0), P(x0, y0, h), P(x0, y1, h), P(x0, y1, 0), 1);  // west (-x)
+    addQuad(mesh, P(x1, y0, 0), P(x1, y1, 0), P(x1, y1, h), P(x1, y0, h), 1);  // east (+x)
+    addQuad(mesh, P(x0, y0, 0), P(x1, y0, 0), P(x1, y0, h), P(x0, y0, h), 1);  // south (-y)
+    addQuad(mesh, P(x0, y1, 0), P(x0, y1, h), P(x1, y1, h), P(x1, y1, 0), 1);  // north (+y)
+    addQuad(mesh, P(x0, y0, h), P(x1, y0, h), P(x1, y1, h), P(x0, y1, h), 1);  // roof
+    for (const auto& v : mesh.vertices) mesh.groundZ.push_back(ground(v[1]));
+    sensor = quietSensor(35);
+    sensor.doubleBounce = true;
+    sensor.oversampling = 4;
+    sensor.materials = {SarMaterial{0.1, 1, 0.5, 0.2, 0}, SarMaterial{0.1, 1, 1.0, 0.2, 0}};
+  }
+  double column(const SarImage& image, double range) const {
+    return (range - image.grid.range0M) / image.grid.rangeSpacingM;
+  }
+};
+
+TEST(Renderer, LocalGroundGivesTheDihedralOnSlopedTerrain) {
+  SlopedBoxScene scene;
+  const SarImage image = renderer().render(scene.mesh, scene.sensor);
+  const double st = std::sin(scene.theta), ct = std::cos(scene.theta);
+  const int cols = image.grid.cols;
+  int checked = 0;
+  for (int r = 0; r < image.grid.rows; ++r) {
+    const double azimuth = image.grid.azimuth0M + r * image.grid.azimuthSpacingM;
+    if (azimuth < 25 || azimuth > 75) continue;  // lines across the box, away from its ends
+    ++checked;
+    // -u.P of the west wall's foot at this line's centre (x = 100, z = ground(y)).
+    const double foot = scene.column(image, 100 * st - scene.ground(azimuth) * ct);
+    const float* dbl = &image.doubles[std::size_t(r) * cols];
+    double sum = 0, moment = 0, near = 0;
+    for (int c = 0; c < cols; ++c) {
+      sum += dbl[c], moment += c * double(dbl[c]);
+      if (std::abs(c - foot) < 1) near += dbl[c];
+    }
+    ASSERT_GT(sum, 0) << "row " << r;
+    EXPECT_NEAR(moment / sum, foot, 0.5) << "row " << r;
+    EXPECT_GE(near, 0.99 * sum) << "row " << r;
+  }
+  EXPECT_EQ(checked, 50);
+  // Ground reflectivity 0.5 x wall specular 1.0 at N.H = 1 x wall area h L (the flat test's).
+  const double closedForm = 0.5 * 1.0 * scene.h * 60;
+  EXPECT_NEAR(energy(image, image.doubles), closedForm, 0.02 * closedForm);
+  // Without ground_z: today's single plane at the lowest vertex (z0), which no ground face
+  // lies in: no double bounce at all, and the same single bounce (up to float rounding: the
+  // mirrored scene's extent sets the depth range, so depths differ in their last bits).
+  TriangleMesh plain = scene.mesh;
+  plain.groundZ.clear();
+  SensorConfig onGrid = scene.sensor;  // the automatic grid spans the mirrored scene: fix it
+  onGrid.rows = image.grid.rows, onGrid.cols = image.grid.cols;
+  onGrid.azimuth0M = image.grid.azimuth0M, onGrid.range0M = image.grid.range0M;
+  const SarImage again = renderer().render(scene.mesh, onGrid);
+  const SarImage flat = renderer().render(plain, onGrid);
+  EXPECT_NEAR(energy(again, again.doubles), closedForm, 0.02 * closedForm);
+  EXPECT_EQ(energy(flat, flat.doubles), 0.0);
+  ASSERT_EQ(flat.single.size(), again.single.size());
+  float maxSingle = 0, maxDiff = 0;
+  for (std::size_t i = 0; i < flat.single.size(); ++i) {
+    maxSingle = std::max(maxSingle, again.single[i]);
+    maxDiff = std::max(maxDiff, std::abs(flat.single[i] - again.single[i]));
+  }
+  EXPECT_LE(maxDiff, 1e-4 * maxSingle);
+  EXPECT_NEAR(energy(flat, flat.single), energy(again, again.single),
+              1e-6 * energy(again, again.single));
+}
+
+TEST(Renderer, LocalGroundInTheSinglePlaneGivesTheSameBits) {
+  // ground_z equal to the single plane everywhere (0), or unknown (NaN: the plane is used):
+  // the local path reproduces the single plane's image bit for bit.
+  BoxScene scene;
+  const SarImage reference = renderer().render(scene.mesh, scene.sensor);
+  ASSERT_GT(energy(reference, reference.doubles), 0.0);
+  for (double value : {0.0, double(NAN)}) {
+    TriangleMesh local = scene.mesh;
+    local.groundZ.assign(local.vertices.size(), value);
+    const SarImage image = renderer().render(local, scene.sensor);
+    for (auto layer : {&SarImage::intensity, &SarImage::doubles, &SarImage::count}) {
+      const auto &a = image.*layer, &b = reference.*layer;
+      ASSERT_EQ(a.size(), b.size());
+      EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0) << value;
+    }
+  }
+  TriangleMesh bad = scene.mesh;
+  bad.groundZ.assign(3, 0.0);
+  try {
+    renderer().render(bad, scene.sensor);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "mesh: 3 ground_z values for 24 vertices");
+  }
+}
+
 }  // namespace
 }  // namespace lisar

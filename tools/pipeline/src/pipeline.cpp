@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <memory>
 
 #include "lisar/core/atomic_file.hpp"
@@ -632,7 +633,8 @@ class MeshStage final : public Stage {
   }
   std::vector<fs::path> inputs(const Context& c) const override {
     return {c.out / "ground.las", c.out / "roughness" / ("material_" + c.band + ".tif"),
-            c.out / "roughness" / "sigma_h.tif", c.out / "roughness" / "materials.json"};
+            c.out / "roughness" / "sigma_h.tif", c.out / "roughness" / "materials.json",
+            c.out / "dtm.tif"};
   }
   std::vector<fs::path> outputs(const Context& c) const override {
     return {c.out / "mesh" / "dsm.tif", c.out / "mesh" / "city.ply"};
@@ -668,6 +670,33 @@ class MeshStage final : public Stage {
     for (const json& entry : doc.at("materials"))
       sources.dominantByMaterial.push_back(entry.at("dominant"));
     assignFaceAttributes(mesh, sources);
+    // Vertical faces (the walls made above) are facades: man-made, smooth at every band, so
+    // they take the `smooth` material; the roughness of the ground cell under them says
+    // nothing about them, and without a specular term the wall-ground dihedral is lost.
+    const json& names = doc.at("material_names");
+    for (std::size_t smooth = 0; smooth < names.size(); ++smooth) {
+      if (names[smooth] != "smooth") continue;
+      for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+        const auto& a = mesh.vertices[mesh.faces[f][0]];
+        const auto& b = mesh.vertices[mesh.faces[f][1]];
+        const auto& v = mesh.vertices[mesh.faces[f][2]];
+        const double nz = (b[0] - a[0]) * (v[1] - a[1]) - (b[1] - a[1]) * (v[0] - a[0]);
+        const double ab = std::hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
+        const double av = std::hypot(v[0] - a[0], v[1] - a[1], v[2] - a[2]);
+        if (!(ab * av > 0) || std::abs(nz) > 1e-9 * ab * av) continue;  // not vertical
+        mesh.material[f] = static_cast<std::int32_t>(smooth);
+        if (!mesh.dominant.empty() && smooth < sources.dominantByMaterial.size())
+          mesh.dominant[f] = static_cast<float>(sources.dominantByMaterial[smooth]);
+      }
+    }
+    // The local ground under each vertex (the DTM, bilinear, in the mesh's own frame: both
+    // rasters share the cloud's coordinates and z units): the renderer's double-bounce mirror.
+    const RasterF dtm = readRasterF(c.out / "dtm.tif");
+    mesh.groundZ.resize(mesh.vertices.size());
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+      const auto z = sampleBilinear(dtm, mesh.vertices[i][0], mesh.vertices[i][1]);
+      mesh.groundZ[i] = z ? *z : std::numeric_limits<double>::quiet_NaN();
+    }
     writePly(c.out / "mesh" / "city.ply", mesh);
     return concat(report.triangles, " triangles (", report.wallTriangles, " wall), max error ",
                   report.maxError, " m, RMS ", report.rmsError, " m");
@@ -680,6 +709,10 @@ SensorConfig sceneSensor(const Context& c, const TriangleMesh& mesh, std::string
   if (c.decideDoubleBounce)
     sensor["double_bounce"] = doubleBounceNeeded(
         c.out / "roughness" / ("class_" + c.band + ".tif"), mesh, 0.01, doubleBounceWhy);
+  // The mesh's ground vertices lie within its max_error of the DSM (itself a little above the
+  // DTM over rough ground), so faces within that of their local ground (ground_z) are ground.
+  if (!sensor.contains("ground_tolerance_m") && !mesh.groundZ.empty())
+    sensor["ground_tolerance_m"] = std::max(0.05, opt<double>(c.scene["mesh"], "max_error"));
   if (!sensor.contains("materials")) {
     const json materials = readJsonFile((c.out / "roughness" / "materials.json").string());
     sensor["materials"] = materials.at("materials");
@@ -715,7 +748,11 @@ class SimulateStage final : public Stage {
     const SensorConfig sensor = sceneSensor(c, mesh, &doubleBounce);
     auto renderer = makeGlSarRenderer();
     RenderStats stats;
-    const TriangleMesh warped = warpForExactGeometry(c.acquisition, mesh);
+    TriangleMesh warped = warpForExactGeometry(c.acquisition, mesh);
+    // The warp moves vertices (z too): the ground under each moves with it.
+    if (warped.groundZ.size() == mesh.vertices.size())
+      for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
+        warped.groundZ[i] += warped.vertices[i][2] - mesh.vertices[i][2];
     const SarImage image = simulate(warped, sensor, *renderer, &stats);
     writeSimulationOutputs(c.out / "sar", image, sensor, stats);
     if (!c.decideDoubleBounce)

@@ -15,6 +15,10 @@ struct TriangleMesh {
   std::vector<std::int32_t> material;  // index into the sensor's / roughness stage's materials
   std::vector<float> roughness;        // RMS height (m)
   std::vector<float> dominant;         // speckle dominant-scatterer fraction in [0, 1]
+  // Per-vertex attribute: empty, or one value per vertex. The height of the local ground under
+  // each vertex (same frame and units as z; NaN where unknown). The renderer's double bounce
+  // mirrors each vertex in its own ground height when present (PLY vertex property `ground_z`).
+  std::vector<double> groundZ;
   std::string crsWkt;                  // "" when unknown
 
   std::size_t vertexCount() const { return vertices.size(); }
