@@ -3,7 +3,7 @@
 // the triangle count (0.1-5 M) x the image size (512^2-4096^2), the shadow / double-bounce knobs
 // and the oversampling. Goal (issue 7): 550k triangles at 2048 x 2048 in <= 1 s on a 2-core CPU
 // through llvmpipe.
-//   bench_render [--quick] [--runs N] [--grid-runs N] [--threads T] [--device I]
+//   bench_render [--quick] [--local-ground] [--runs N] [--grid-runs N] [--threads T] [--device I]
 //                [--case TRIANGLES SIZE K]
 #include <sys/resource.h>
 
@@ -24,6 +24,11 @@ using namespace lisar;
 
 // A city over [0, width] (x, range) x [0, length] (y, azimuth): a ground grid of cells x cells
 // quads (2 triangles each, z gently undulating) and boxes of 10 triangles (no floor).
+// With --local-ground every vertex carries the ground height under it (groundZ), so the double
+// bounce mirrors each box in its own ground and the undulating grid is ground (the dihedrals
+// exist); without it, one plane at the lowest vertex (almost no ground face lies in it).
+bool gLocalGround = false;
+
 TriangleMesh makeCity(std::size_t targetTriangles, double width, double length) {
   TriangleMesh mesh;
   const std::size_t groundTriangles = targetTriangles / 3;
@@ -55,6 +60,20 @@ TriangleMesh makeCity(std::size_t targetTriangles, double width, double length) 
     }
   }
   mesh.material.assign(mesh.faces.size(), 0);
+  if (gLocalGround) {
+    // The grid's height, bilinear within its cells (exact at the grid's own vertices).
+    auto height = [&](double i, double j) { return 0.5 * std::sin(i * 0.05) * std::cos(j * 0.07); };
+    for (const auto& v : mesh.vertices) {
+      const double fi = std::clamp(v[0] / cx, 0.0, double(cells)),
+                   fj = std::clamp(v[1] / cy, 0.0, double(cells));
+      const double i0 = std::min(std::floor(fi), double(cells - 1)),
+                   j0 = std::min(std::floor(fj), double(cells - 1));
+      const double ti = fi - i0, tj = fj - j0;
+      mesh.groundZ.push_back((1 - ti) * (1 - tj) * height(i0, j0) +
+                             ti * (1 - tj) * height(i0 + 1, j0) +
+                             (1 - ti) * tj * height(i0, j0 + 1) + ti * tj * height(i0 + 1, j0 + 1));
+    }
+  }
   return mesh;
 }
 
@@ -146,6 +165,8 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick"))
       quick = true;
+    else if (!std::strcmp(argv[i], "--local-ground"))
+      gLocalGround = true;
     else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc)
       runs = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--grid-runs") && i + 1 < argc)
@@ -160,9 +181,8 @@ int main(int argc, char** argv) {
       options.device = std::atoi(argv[++i]);
     else {
       std::fprintf(stderr,
-                   "usage: bench_render [--quick] [--runs N] [--grid-runs N] [--threads T] "
-                   "[--device I] [--case "
-                   "TRIANGLES SIZE K]\n");
+                   "usage: bench_render [--quick] [--local-ground] [--runs N] [--grid-runs N] "
+                   "[--threads T] [--device I] [--case TRIANGLES SIZE K]\n");
       return 2;
     }
   }
@@ -172,6 +192,7 @@ int main(int argc, char** argv) {
       "the reference "
       "(550k triangles, 2048 x 2048, k = 1)\n",
       renderer->description().c_str(), runs, gridRuns);
+  if (gLocalGround) std::printf("local ground: every vertex mirrored in the ground under it\n");
   std::printf(
       "drawn = triangles drawn (visible + shadow + mirrored passes, all tiles); stage columns are "
       "the\n"
