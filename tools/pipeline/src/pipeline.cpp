@@ -159,14 +159,20 @@ struct Point {
 };
 // Mesh error as the slant-range shift of a height error, max_error * cos(theta) / pixel
 // (0.05 / 0.1 / 0.25 / 0.5 / 1 / 2 m at 35 deg, 1 m pixels), walls on.
-constexpr Point kMeshShift[] = {{0.041, 0.0}, {0.082, 0.67}, {0.205, 1.22},
-                                {0.41, 1.48}, {0.82, 1.94},  {1.64, 2.59}};
-constexpr double kNoWallsDb = 2.63;  // without vertical walls, even at 0.05 m (synthetic 2.633)
-constexpr Point kOversampling[] = {{1, 1.748}, {2, 0.72}, {4, 0.52}, {8, 0.0}};
-// autzen 0.382; on the synthetic city the double-bounce layer is empty (0 dB, see the note).
-constexpr double kNoDoubleBounceDb = 0.38;
-constexpr double kNoPsfDb = 0.77;  // synthetic 0.355, autzen 0.765
-constexpr Point kDtmCellPx[] = {{0.5, 0.0}, {1, 0.098}, {2, 0.107}, {4, 0.112}};
+// Remeasured once the local mirror plane gave the synthetic city its dihedral lines (before, its
+// double-bounce layer was empty): the chain reference of tests/pipeline/preset_test.cpp
+// (synthetic 100 m, 1 m pixels, no impulse response in the reference, as in bench_tradeoffs),
+// 2026-12-12 13:10 run; each entry the larger of that and autzen (previous renderer).
+constexpr Point kMeshShift[] = {{0.041, 0.0}, {0.082, 0.84}, {0.205, 2.09},
+                                {0.41, 3.64}, {0.82, 4.11},  {1.64, 6.19}};
+constexpr double kNoWallsDb = 3.95;  // without vertical walls, even at 0.05 m
+constexpr Point kOversampling[] = {{1, 2.12}, {2, 0.72}, {4, 0.58}, {8, 0.0}};
+// Double bounce off: 1.97 dB (autzen: 0.38). The impulse response is not an accuracy knob: the
+// reference has none (as the issue's), and turning it on changes the same scene's image by
+// 4.0 dB RMSE (sinc sidelobes of the dihedrals); it stays as the user sets it (default off).
+constexpr double kNoDoubleBounceDb = 1.97;
+// The DTM also sets the mirror heights (ground_z): 1 px 0.31 dB, 2 px 0.59 dB.
+constexpr Point kDtmCellPx[] = {{0.5, 0.0}, {1, 0.31}, {2, 0.59}, {4, 0.59}};
 // Plane wave against exact, by the predicted wavefront error d^2/2R in range pixels
 // (bench_tradeoffs geometry curve, 100 and 200 m, 1-10 km tracks at 30-60 deg: the upper envelope
 // of the measured points; 0 dB at 0.01 px is an assumed anchor, below every measured point).
@@ -208,8 +214,9 @@ double predictErrorDb(const KnobChoice& k, const SceneFacts& f,
                hasWalls(f) ? (k.doubleBounce ? "modelled where smooth ground meets walls"
                                              : "no mirrored ground pass")
                            : "no walls to meet the ground"});
-  p.push_back({"impulse response", k.psf ? 0.0 : kNoPsfDb,
-               k.psf ? "around pixels above psf_threshold" : "strong scatterers left unspread"});
+  p.push_back({"impulse response", 0.0,
+               k.psf ? "around pixels above psf_threshold (a realism option, not in the reference)"
+                     : "off, as in the reference"});
   const double pw = f.orbit && !k.exact ? interpolate(kPlaneWavePx, f.planeWaveErrorPx) : 0.0;
   p.push_back({"geometry", pw,
                !f.orbit ? "plane wave: the sensor is given by its angles"
@@ -242,7 +249,7 @@ namespace {
 // The settings of each knob, cheapest first; a knob the user set has only the user's value.
 struct KnobOptions {
   std::vector<double> mesh{1.64, 0.82, 0.41, 0.205, 0.082, 0.041};
-  std::vector<int> walls{0, 1}, oversampling{1, 2, 4, 8}, doubleBounce{0, 1}, psf{0, 1}, exact{0, 1};
+  std::vector<int> walls{0, 1}, oversampling{1, 2, 4, 8}, doubleBounce{0, 1}, psf{0}, exact{0, 1};
   std::vector<double> dtm{2.0, 1.0, 0.5};
 };
 
