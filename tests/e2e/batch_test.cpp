@@ -41,13 +41,8 @@ std::string slurp(const fs::path& p) {
 // and single SAR cells differ by a median 0.28 dB; within 0.1 m, 0.05 dB (docs/notes/issue-9.md).
 // LISAR_BATCH_TEST_SCENE (JSON, merged in): for manual experiments only, e.g. the default bound
 // '{"mesh": {"max_error": 0.5}}'.
-// Ground faces within 0.5 m of their local ground (ground_z): the run's default tolerance is the
-// mesh bound (0.1 m here), inside the 0.1-0.5 m by which the DSM lies above the DTM on rough
-// lawns, so which faces count as mirror ground would follow each tile's TIN (double bounce +22 %
-// tiled against whole); see docs/notes/issue-9.md.
 json cityScene() {
-  json scene = {{"sensor", {{"speckle", false}, {"ground_tolerance_m", 0.5}}},
-                {"mesh", {{"max_error", 0.1}}}};
+  json scene = {{"sensor", {{"speckle", false}}}, {"mesh", {{"max_error", 0.1}}}};
   if (const char* extra = std::getenv("LISAR_BATCH_TEST_SCENE"))
     scene.merge_patch(json::parse(extra));
   return scene;

@@ -276,7 +276,7 @@ TEST_F(ChainReference, TheTargetModesPredictionHoldsWithinAFactorOfTwo) {
     EXPECT_LE(predicted, target) << q.dump(2);
     // The promise: the measured error of the chosen settings meets the target. The prediction
     // is conservative (each contribution the larger of two scenes), but not vacuous: measured
-    // 0.68 dB for 1.25 predicted and 1.13 for 2.29 (13:15 run), asserted within a factor 3.
+    // 1.15 dB for 1.25 predicted and 2.07 for 2.29 (end of session 2), asserted within 3x.
     EXPECT_LE(measured, target) << "target " << target << ": " << q.dump(2);
     EXPECT_GE(measured, predicted / 3) << "target " << target << ": " << q.dump(2);
     std::printf("target %.2f dB: predicted %.3f dB, measured %.3f dB\n", target, predicted, measured);

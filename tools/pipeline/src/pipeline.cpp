@@ -357,9 +357,7 @@ std::vector<std::string> applyTargetPlan(const TargetPlan& plan, const SceneFact
   set("sensor", "oversampling", k.oversampling, concat("modelled, ", part("oversampling")));
   if (hasWalls(f))
     set("sensor", "double_bounce", k.doubleBounce,
-        concat(k.doubleBounce ? "modelled where the roughness at the band is smooth and walls "
-                                "exist (decided after the roughness stage), "
-                              : "skipped, ",
+        concat(k.doubleBounce ? "modelled where walls meet the ground, " : "skipped, ",
                part("double bounce")));
   else
     set("sensor", "double_bounce", false, concat("skipped, ", part("double bounce")));
@@ -716,10 +714,13 @@ SensorConfig sceneSensor(const Context& c, const TriangleMesh& mesh, std::string
   if (c.decideDoubleBounce)
     sensor["double_bounce"] = doubleBounceNeeded(
         c.out / "roughness" / ("class_" + c.band + ".tif"), mesh, 0.01, doubleBounceWhy);
-  // The mesh's ground vertices lie within its max_error of the DSM (itself a little above the
-  // DTM over rough ground), so faces within that of their local ground (ground_z) are ground.
+  // The mesh's ground vertices lie within its max_error of the DSM, itself 0.1-0.5 m above the
+  // DTM over rough lawns and low vegetation. A tolerance inside that band leaves few mirror
+  // ground faces and makes them follow the TIN (tiles and the whole city disagreed by 22 % in
+  // double bounce at 0.1 m), so faces within 0.5 m (or max_error, if larger) of their local
+  // ground (ground_z) are ground.
   if (!sensor.contains("ground_tolerance_m") && !mesh.groundZ.empty())
-    sensor["ground_tolerance_m"] = std::max(0.05, opt<double>(c.scene["mesh"], "max_error"));
+    sensor["ground_tolerance_m"] = std::max(0.5, opt<double>(c.scene["mesh"], "max_error"));
   if (!sensor.contains("materials")) {
     const json materials = readJsonFile((c.out / "roughness" / "materials.json").string());
     sensor["materials"] = materials.at("materials");
@@ -824,7 +825,10 @@ void applyTargetMode(Context& c, const json& userScene) {
                    concat("chosen by quality.target_error_db (with the plane wave the prediction "
                           "is ", std::round(100 * predictErrorDb(planeWave, f)) / 100, " dB)"));
   }
-  c.decideDoubleBounce = plan.choice.doubleBounce && !userSet(userScene, "sensor", "double_bounce");
+  // Not deferred to the roughness rule of the balanced preset: the error is measured against a
+  // reference that models the dihedrals, and the renderer gives them power over intermediate
+  // ground too (turning it off there cost the 1.97 dB the plan had removed).
+  c.decideDoubleBounce = false;
   json parts = json::array();
   for (const auto& p : plan.parts) parts.push_back({{"knob", p.knob}, {"db", p.db}, {"why", p.why}});
   const json doc = {
