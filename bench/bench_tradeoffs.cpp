@@ -2,8 +2,9 @@
 // scene (DTM 0.5 m, mesh error 0.05 m with walls, oversampling 8, double bounce on, speckle off,
 // all on the reference's radar grid). Prints a table and writes a CSV for bench/plot_tradeoffs.sh.
 //   bench_tradeoffs [--extent M] [--las FILE] [--csv FILE] [--geometry-extents E1,E2,...|none]
-//                   [--no-knobs]
-// Exact against plane-wave geometry (synthetic city only): for each extent in --geometry-extents
+//                   [--no-knobs] [--las-geometry]
+// Exact against plane-wave geometry: with --las the file itself (centred tracks in its own CRS),
+// else the synthetic city at each extent in --geometry-extents
 // (default 100,200) and each airborne straight track (45 deg incidence at 1, 3 and 10 km height,
 // and 30 / 60 deg at 3 km), the same high-accuracy chain with acquisition.geometry "exact" is the
 // reference and "plane_wave" the setting, on the exact run's grid; written to the CSV with knob
@@ -26,6 +27,8 @@
 #include "lisar/core/json_options.hpp"
 #include "lisar/core/progress.hpp"
 #include "lisar/core/raster.hpp"
+#include "lisar/lidar/io.hpp"
+#include "lisar/lidar/point_cloud.hpp"
 #include "lisar/pipeline/pipeline.hpp"
 #include "lisar/simulate/orbit.hpp"
 
@@ -171,10 +174,16 @@ int main(int argc, char** argv) {
   std::string las, csvPath = "tradeoffs.csv";
   std::vector<double> geometryExtents = {100, 200};
   bool knobs = true;
+  bool lasGeometry = false;  // --las-geometry: the exact/plane-wave curve on the LAS file too
   for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--no-knobs") {  // only the geometry curve (the reference still runs once)
       knobs = false;
+      --i;
+      continue;
+    }
+    if (a == "--las-geometry") {
+      lasGeometry = true;
       --i;
       continue;
     }
@@ -288,7 +297,9 @@ int main(int argc, char** argv) {
         << e.layoverIou << "," << e.shadowIou << "," << e.energy << "," << e.dihedralPx << "\n";
   }
   std::printf("(time_s: the whole chain, stages not redone counted at their last time)\n");
-  if (!las.empty() || geometryExtents.empty()) return 0;
+  // On a LAS file only with --las-geometry: on autzen_trim (LCC, feet) the first exact run did not
+  // finish within 5 minutes (2026-12-12, not investigated; see docs/notes/issue-10.md).
+  if (geometryExtents.empty() || (!las.empty() && !lasGeometry)) return 0;
 
   // Exact against plane-wave geometry: the exact run is the reference of its own grid.
   const std::string geoPath =
@@ -300,24 +311,47 @@ int main(int argc, char** argv) {
   std::printf("\n%-8s %-7s %-5s %8s %8s %8s %8s %8s %8s %8s %9s %9s %8s\n", "extent", "H_m",
               "theta", "R_m", "pred_px", "sim_ex_s", "sim_pw_s", "rmse_dB", "lay_IoU", "shd_IoU",
               "energy", "dihed_px", "dihed_n");
-  const lisar::Crs utm = lisar::Crs::fromEpsg(32632);
   struct Track { double height, incidence; };
   const std::vector<Track> tracks = {{1000, 45}, {3000, 45}, {10000, 45}, {3000, 30}, {3000, 60}};
-  for (double e : geometryExtents) {
+  // One case per synthetic extent, or the LAS file itself (its centre in its own CRS).
+  struct GeometryCase {
+    double extentM;  // the scene's larger side (m), the column "extent"
+    lisar::Crs crs;
+    std::array<double, 3> centre;  // native x, y; z in metres
+    double halfDiagonalM;
+  };
+  std::vector<GeometryCase> cases;
+  if (las.empty()) {
+    // The synthetic city's south-west corner and base elevation (SynthOptions defaults).
+    for (double e : geometryExtents)
+      cases.push_back({e, lisar::Crs::fromEpsg(32632),
+                       {513000 + 0.5 * e, 5403000 + 0.5 * e, 250}, 0.5 * std::sqrt(2.0) * e});
+  } else {
+    const lisar::PointCloud cloud = lisar::readPointCloud(las);
+    const auto box = lisar::xyBounds(cloud);
+    double zMin = 1e300, zMax = -1e300;
+    for (double z : cloud.z) zMin = std::min(zMin, z), zMax = std::max(zMax, z);
+    const double h = cloud.crs.horizontalToMetre(), v = cloud.crs.verticalToMetre();
+    const double wx = (box.maxX - box.minX) * h, wy = (box.maxY - box.minY) * h;
+    cases.push_back({std::max(wx, wy), cloud.crs,
+                     {0.5 * (box.minX + box.maxX), 0.5 * (box.minY + box.maxY), 0.5 * (zMin + zMax) * v},
+                     0.5 * std::hypot(wx, wy)});
+  }
+  for (const GeometryCase& gc : cases) {
+    const double e = gc.extentM;
     json scene = base;
     scene["sensor"].erase("rows");
     scene["sensor"].erase("cols");
     scene["sensor"].erase("azimuth0_m");
     scene["sensor"].erase("range0_m");
-    scene["synthetic"]["extent"] = e;
-    scene["output"] = (work / ("geometry_" + concat_value(e))).string();
-    // The synthetic city's south-west corner and base elevation (SynthOptions defaults).
-    const std::array<double, 3> centre{513000 + 0.5 * e, 5403000 + 0.5 * e, 250};
-    const double halfDiagonal = 0.5 * std::sqrt(2.0) * e;
+    if (las.empty()) scene["synthetic"]["extent"] = e;
+    scene["output"] = (work / ("geometry_" + sceneName + "_" + concat_value(std::round(e)))).string();
+    const std::array<double, 3> centre = gc.centre;
+    const double halfDiagonal = gc.halfDiagonalM;
     for (const Track& t : tracks) {
       json exact = scene;
       exact["acquisition"] = {{"geometry", "exact"},
-                              {"orbit", straightTrack(utm, centre, t.incidence, 0.0, t.height)}};
+                              {"orbit", straightTrack(gc.crs, centre, t.incidence, 0.0, t.height)}};
       const auto [exactTime, exactStages] = run(exact, true);
       const double simExact = exactStages.at("simulate");
       (void)simExact;
