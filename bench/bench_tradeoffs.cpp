@@ -297,8 +297,8 @@ int main(int argc, char** argv) {
         << e.layoverIou << "," << e.shadowIou << "," << e.energy << "," << e.dihedralPx << "\n";
   }
   std::printf("(time_s: the whole chain, stages not redone counted at their last time)\n");
-  // On a LAS file only with --las-geometry: on autzen_trim (LCC, feet) the first exact run did not
-  // finish within 5 minutes (2026-12-12, not investigated; see docs/notes/issue-10.md).
+  // On a LAS file only with --las-geometry (five more exact + plane-wave chains, ~30 s on
+  // autzen_trim).
   if (geometryExtents.empty() || (!las.empty() && !lasGeometry)) return 0;
 
   // Exact against plane-wave geometry: the exact run is the reference of its own grid.

@@ -27,6 +27,8 @@ GP
 echo "wrote $out/tradeoffs_${scene}.png"
 # Exact against plane-wave geometry: RMSE against the predicted wavefront error d^2/2R.
 geo="${csv%.csv}_geometry.csv"
+geoPng="tradeoffs_geometry.png"  # the synthetic city's (linked from docs/TRADEOFFS.md)
+[[ "$scene" == synthetic ]] || geoPng="tradeoffs_geometry_${scene}.png"
 if [[ -f "$geo" ]]; then
   plot=""
   for extent in $(awk -F, 'NR>1{print $1}' "$geo" | awk '!seen[$0]++'); do
@@ -35,8 +37,8 @@ if [[ -f "$geo" ]]; then
   done
   gnuplot <<GP
 set terminal png size 900,560 noenhanced
-set output '$out/tradeoffs_geometry.png'
-set title 'lisar: plane wave against exact geometry (synthetic city, airborne tracks)'
+set output '$out/$geoPng'
+set title 'lisar: plane wave against exact geometry ($scene, airborne tracks)'
 set xlabel 'predicted plane-wave error d^2/2R (range pixels)'
 set ylabel 'RMSE of beta0 (dB)'
 set logscale x
@@ -44,6 +46,6 @@ set key top left
 set grid
 plot ${plot%, }
 GP
-  echo "wrote $out/tradeoffs_geometry.png"
+  echo "wrote $out/$geoPng"
 fi
 rm -rf "$tmp"

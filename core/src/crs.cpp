@@ -7,6 +7,7 @@
 #include <ogr_spatialref.h>
 
 #include <cstdlib>
+#include <memory>
 #include <mutex>
 
 #include "lisar/core/error.hpp"
@@ -16,6 +17,11 @@ namespace lisar {
 struct Crs::Impl {
   OGRSpatialReference srs;
   std::string wkt;
+  // The transformations to and from WGS 84, made once: creating one searches PROJ's database
+  // (for a WKT-only CRS such as autzen's LCC in feet, by name), which made the per-vertex exact
+  // warp run for minutes. One OGRCoordinateTransformation is not thread-safe: the mutex.
+  mutable std::mutex transformMutex;
+  mutable std::unique_ptr<OGRCoordinateTransformation> toWgs84, fromWgs84;
 };
 
 namespace {
@@ -168,8 +174,9 @@ OGRSpatialReference& wgs84() {
 
 std::array<double, 2> Crs::geodeticFromNative(double x, double y) const {
   if (!impl_) throw Error("cannot convert to latitude/longitude: the data has no CRS");
-  std::unique_ptr<OGRCoordinateTransformation> ct(
-      OGRCreateCoordinateTransformation(&impl_->srs, &wgs84()));
+  std::lock_guard<std::mutex> lock(impl_->transformMutex);
+  auto& ct = impl_->toWgs84;
+  if (!ct) ct.reset(OGRCreateCoordinateTransformation(&impl_->srs, &wgs84()));
   if (!ct || !ct->Transform(1, &x, &y))
     throw Error(concat("cannot transform (", x, ", ", y, ") from ", name(), " to WGS 84"));
   return {y, x};
@@ -177,8 +184,9 @@ std::array<double, 2> Crs::geodeticFromNative(double x, double y) const {
 
 std::array<double, 2> Crs::nativeFromGeodetic(double latDeg, double lonDeg) const {
   if (!impl_) throw Error("cannot convert from latitude/longitude: the data has no CRS");
-  std::unique_ptr<OGRCoordinateTransformation> ct(
-      OGRCreateCoordinateTransformation(&wgs84(), &impl_->srs));
+  std::lock_guard<std::mutex> lock(impl_->transformMutex);
+  auto& ct = impl_->fromWgs84;
+  if (!ct) ct.reset(OGRCreateCoordinateTransformation(&wgs84(), &impl_->srs));
   double x = lonDeg, y = latDeg;
   if (!ct || !ct->Transform(1, &x, &y))
     throw Error(concat("cannot transform (", latDeg, ", ", lonDeg, ") to ", name()));
