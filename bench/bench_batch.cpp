@@ -28,16 +28,15 @@
 #include <vector>
 
 #include "lisar/lidar/io.hpp"
+#include "bench_support.hpp"
+using lisar::bench::median;
+using lisar::bench::loadAverage;
 
 namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? NAN : v[v.size() / 2];
-}
 
 double childCpuSeconds() {
   struct rusage u {};
@@ -60,13 +59,6 @@ double timed(const std::string& command, double* cpu = nullptr) {
   return s;
 }
 
-std::string loadAverage() {
-  double l[3] = {0, 0, 0};
-  if (getloadavg(l, 3) != 3) return "?";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.2f %.2f %.2f", l[0], l[1], l[2]);
-  return b;
-}
 
 // Seconds per stage summed over the tiles, from each tile's log.txt lines
 // "batch: NAME: STAGE STATUS SECONDS s ..."; "tile total" from DONE.

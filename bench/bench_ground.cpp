@@ -37,6 +37,10 @@
 #include "lisar/lidar/io.hpp"
 #include "lisar/lidar/normalize.hpp"
 #include "lisar/lidar/synth.hpp"
+#include "bench_support.hpp"
+using lisar::bench::median;
+using lisar::bench::cpuSeconds;
+using lisar::bench::loadAverage;
 
 namespace {
 
@@ -46,32 +50,11 @@ std::pair<std::size_t, std::string> gTiled;  // --write-tiled
 bool gStream = true;
 std::vector<double> gTrims;  // --trim T (repeatable): second-pass experiments
 
-double cpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return double(u.ru_utime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec) +
-         double(u.ru_stime.tv_sec) + 1e-6 * double(u.ru_stime.tv_usec);
-}
 
-std::string loadAverage() {
-  std::FILE* f = std::fopen("/proc/loadavg", "r");
-  char buf[128] = {};
-  if (f) {
-    if (!std::fgets(buf, sizeof buf, f)) buf[0] = 0;
-    std::fclose(f);
-  }
-  std::string s(buf);
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-  return s;
-}
 
 using Clock = std::chrono::steady_clock;
 double seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
-}
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 std::vector<std::uint8_t> referenceGround(const lisar::PointCloud& c, bool synthetic) {

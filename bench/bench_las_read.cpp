@@ -19,6 +19,8 @@
 #include <vector>
 
 #include "lisar/lidar/io.hpp"
+#include "bench_support.hpp"
+using lisar::bench::cpuSeconds;
 
 namespace {
 
@@ -78,11 +80,6 @@ void generate(const std::string& path, std::uint64_t points) {
     out.write(bytes.data() + offset, static_cast<std::streamsize>(bytes.size() - offset));
 }
 
-double cpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return t.tv_sec + t.tv_nsec * 1e-9;
-}
 
 struct Row {
   std::string name;

@@ -17,6 +17,9 @@
 #include <vector>
 
 #include "lisar/simulate/renderer.hpp"
+#include "bench_support.hpp"
+using lisar::bench::median;
+using lisar::bench::cpuSeconds;
 
 namespace {
 
@@ -84,18 +87,7 @@ struct Row {
   double cpuS = 0, wallS = 0;
 };
 
-// CPU seconds of the whole process (all threads: llvmpipe rasterises on several).
-double cpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-         1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int runs,
             bool shadow = true, bool doubleBounce = true) {

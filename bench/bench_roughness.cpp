@@ -15,15 +15,11 @@
 #include <vector>
 
 #include "lisar/roughness/estimate.hpp"
+#include "bench_support.hpp"
+using lisar::bench::loadAverage;
 
 using namespace lisar;
 
-static std::string loadAverage() {
-  std::ifstream f("/proc/loadavg");
-  std::string a, b, c;
-  f >> a >> b >> c;
-  return a + " " + b + " " + c;
-}
 
 int main(int argc, char** argv) {
   const std::string loadBefore = loadAverage();

@@ -13,6 +13,8 @@
 
 #include "lisar/core/progress.hpp"
 #include "lisar/lidar/synth.hpp"
+#include "bench_support.hpp"
+using lisar::bench::median;
 
 namespace {
 
@@ -20,10 +22,6 @@ double seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 double peakRssMb() {
   rusage u{};
