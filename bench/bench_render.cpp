@@ -3,7 +3,7 @@
 // the triangle count (0.1-5 M) x the image size (512^2-4096^2), the shadow / double-bounce knobs
 // and the oversampling. Goal (issue 7): 550k triangles at 2048 x 2048 in <= 1 s on a 2-core CPU
 // through llvmpipe.
-//   bench_render [--quick] [--local-ground] [--runs N] [--grid-runs N] [--threads T] [--device I]
+//   bench_render [--quick] [--knobs] [--local-ground] [--runs N] [--grid-runs N] [--threads T] [--device I]
 //                [--case TRIANGLES SIZE K]
 #include <sys/resource.h>
 
@@ -147,7 +147,7 @@ void print(const Row& r, double baseline) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool quick = false;
+  bool quick = false, knobs = false;
   int runs = 3, gridRuns = 1;
   struct {
     std::size_t triangles = 0;
@@ -157,6 +157,8 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick"))
       quick = true;
+    else if (!std::strcmp(argv[i], "--knobs"))
+      knobs = true;
     else if (!std::strcmp(argv[i], "--local-ground"))
       gLocalGround = true;
     else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc)
@@ -173,7 +175,7 @@ int main(int argc, char** argv) {
       options.device = std::atoi(argv[++i]);
     else {
       std::fprintf(stderr,
-                   "usage: bench_render [--quick] [--local-ground] [--runs N] [--grid-runs N] "
+                   "usage: bench_render [--quick] [--knobs] [--local-ground] [--runs N] [--grid-runs N] "
                    "[--threads T] [--device I] [--case TRIANGLES SIZE K]\n");
       return 2;
     }
@@ -203,18 +205,25 @@ int main(int argc, char** argv) {
   const double base = reference.stats.totalS;
   print(reference, base);
   if (quick) return 0;
+  auto knobRows = [&] {
+    std::printf(
+        "-- knobs at 550k triangles, 2048 x 2048, k = 1: no shadow layer; no double bounce; "
+        "neither\n");
+    print(measure(*renderer, 550000, 2048, 1, runs, false, true), base);
+    print(measure(*renderer, 550000, 2048, 1, runs, true, false), base);
+    print(measure(*renderer, 550000, 2048, 1, runs, false, false), base);
+  };
+  if (knobs) {  // the reference and the knob rows only
+    knobRows();
+    return 0;
+  }
   // The grid of curves: one run per case unless --grid-runs says more.
   for (int size : {512, 1024, 2048, 4096}) {
     std::printf("-- triangle count at %d x %d, k = 1\n", size, size);
     for (std::size_t n : {100000ul, 550000ul, 1000000ul, 2000000ul, 5000000ul})
       print(measure(*renderer, n, size, 1, gridRuns), base);
   }
-  std::printf(
-      "-- knobs at 550k triangles, 2048 x 2048, k = 1: no shadow layer; no double bounce; "
-      "neither\n");
-  print(measure(*renderer, 550000, 2048, 1, runs, false, true), base);
-  print(measure(*renderer, 550000, 2048, 1, runs, true, false), base);
-  print(measure(*renderer, 550000, 2048, 1, runs, false, false), base);
+  knobRows();
   std::printf("-- oversampling at 550k triangles, 2048 x 2048\n");
   for (int k : {2, 4}) print(measure(*renderer, 550000, 2048, k, gridRuns), base);
   return 0;

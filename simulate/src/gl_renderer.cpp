@@ -75,6 +75,7 @@ void main() {
 
 constexpr std::uint32_t kMirroredBit = 0x80000000u;
 constexpr std::size_t kOutside = ~std::size_t(0);
+constexpr int kOpenBlock = 16;  // block side of the mirrored-face cull's coarse test
 
 // Everything the scatter needs, computed once per render in double.
 struct PreparedScene {
@@ -125,6 +126,7 @@ struct Accumulators {
   std::vector<std::uint32_t> mirrorIdx, mirrorFace;  // the same for the double-bounce pass
   std::vector<std::uint8_t> mirrorKeep;              // per double entry: drawn in this tile
   std::vector<std::uint16_t> openPrefix;  // per tile row: prefix counts of ground/empty samples
+  std::vector<std::uint8_t> openBlocks;   // per 16 x 16 block of a tile: any such sample
 };
 
 class GlSarRenderer final : public SarRenderer {
@@ -418,8 +420,10 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
 // by rows: half-open spans [left, right) in azimuth and [bottom, top) in elevation, so
 // triangles sharing an edge never count a sample twice. It matches the rasteriser's count up
 // to samples exactly on an edge, and divides each triangle's power among its samples.
+// With `any`, stops at the first row with a sample (the result is then 0 or that row's count).
 std::uint32_t countSamples(const PreparedScene& scene, const std::array<std::uint32_t, 3>& face,
-                           const SarGeometry& g, const View& view, bool mirrored) {
+                           const SarGeometry& g, const View& view, bool mirrored,
+                           bool any = false) {
   double x[3], y[3];
   for (int k = 0; k < 3; ++k) {
     const std::uint32_t v = face[k];
@@ -446,7 +450,10 @@ std::uint32_t countSamples(const PreparedScene& scene, const std::array<std::uin
     if (!(right > left)) continue;
     const double iStart = std::max(0.0, std::ceil(left));
     const double iEnd = std::min(double(view.cols), std::ceil(right));
-    if (iEnd > iStart) count += static_cast<std::uint64_t>(iEnd - iStart);
+    if (iEnd > iStart) {
+      count += static_cast<std::uint64_t>(iEnd - iStart);
+      if (any) break;
+    }
   }
   return static_cast<std::uint32_t>(std::min<std::uint64_t>(count, 0xFFFFFFFFu));
 }
@@ -652,54 +659,57 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       }
   };
 
-  // Count sweep: samples per triangle (visible list, then mirrored double-bounce list), on a
-  // worker thread while the GL thread uploads and draws the visible pass; the powers per sample
-  // are needed only by the scatter.
+  // Count sweep: samples per visible-list triangle, on a worker thread while the GL thread
+  // uploads and draws the visible pass; the powers per sample are needed only by the scatter.
+  // Mirrored faces are counted only when a tile's cull keeps them (most are dropped by every
+  // tile and need no count), see normalizeDouble.
   const std::size_t nVisible = scene.visibleFace.size(),
                     nDouble = mirror ? scene.doubleFace.size() : 0;
-  std::vector<std::uint32_t> counts(nVisible + nDouble, 0);
+  std::vector<std::uint32_t> counts(nVisible, 0);
   auto countAll = [&] {
-    detail::parallelRanges(1, counts.size(), 1, [&](int, std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i)
-        counts[i] =
-            i < nVisible
-                ? countSamples(scene, mesh.faces[scene.visibleFace[i]], g, view, false)
-                : countSamples(scene, mesh.faces[scene.doubleFace[i - nVisible]], g, view, true);
-    });
+    for (std::size_t i = 0; i < nVisible; ++i)
+      counts[i] = countSamples(scene, mesh.faces[scene.visibleFace[i]], g, view, false);
   };
   detail::Background countJob(threads > 1, countAll);
+  // The rasterised count divides a triangle's power among its samples, except where an
+  // explicit grid crops the triangle in azimuth: the view then lacks some of its samples, and
+  // the expected count (seen area / sample area) is used.
+  const double sampleArea = view.dx * view.dy, viewXHi = view.xLo + double(view.cols) * view.dx;
+  auto cropped = [&](std::uint32_t face) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::uint32_t v : mesh.faces[face]) {
+      const Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1], scene.vertices[3 * v + 2]};
+      lo = std::min(lo, g.azimuth(p)), hi = std::max(hi, g.azimuth(p));
+    }
+    return lo < view.xLo || hi > viewXHi;
+  };
   bool normalized = false;
   auto normalize = [&] {
     if (normalized) return;
     normalized = true;
     const auto c0 = Clock::now();
     countJob.join();
-    // The rasterised count divides a triangle's power among its samples, except where an
-    // explicit grid crops the triangle in azimuth: the view then lacks some of its samples, and
-    // the expected count (seen area / sample area) is used.
-    const double sampleArea = view.dx * view.dy, viewXHi = view.xLo + double(view.cols) * view.dx;
-    auto cropped = [&](std::uint32_t face) {
-      double lo = INFINITY, hi = -INFINITY;
-      for (std::uint32_t v : mesh.faces[face]) {
-        const Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1], scene.vertices[3 * v + 2]};
-        lo = std::min(lo, g.azimuth(p)), hi = std::max(hi, g.azimuth(p));
-      }
-      return lo < view.xLo || hi > viewXHi;
-    };
     for (std::size_t i = 0; i < nVisible; ++i) {
       const std::uint32_t face = scene.visibleFace[i];
       const double n = cropped(face) ? scene.projectedArea[i] / sampleArea : counts[i];
       if (n == 0) stats.energyUnsampled += scene.power[face] * da * dr;
       scene.power[face] = n > 0 ? float(scene.power[face] / n) : 0.f;
     }
-    for (std::size_t i = 0; i < nDouble; ++i) {
-      const std::uint32_t face = scene.doubleFace[i];
-      const double n =
-          cropped(face) ? scene.projectedMirrorArea[i] / sampleArea : counts[nVisible + i];
-      if (n == 0) stats.energyUnsampled += scene.doublePower[face] * da * dr;
-      scene.doublePower[face] = n > 0 ? float(scene.doublePower[face] / n) : 0.f;
-    }
     stats.countS += seconds(c0, Clock::now());
+  };
+  // A mirrored face's power per sample, computed once, when a tile first keeps the face (on the
+  // cull's worker ranges: each entry is written by one range). Faces never kept get only an
+  // "any sample?" test at the end, for energy_unsampled, which sums in the entry order.
+  std::vector<std::uint8_t> doubleDone(nDouble, 0);
+  std::vector<double> doubleUnsampled(nDouble, 0.0);
+  auto normalizeDouble = [&](std::size_t q) {
+    if (doubleDone[q]) return;
+    doubleDone[q] = 1;
+    const std::uint32_t face = scene.doubleFace[q];
+    const double n = cropped(face) ? scene.projectedMirrorArea[q] / sampleArea
+                                   : double(countSamples(scene, mesh.faces[face], g, view, true));
+    if (n == 0) doubleUnsampled[q] = scene.doublePower[face] * da * dr;
+    scene.doublePower[face] = n > 0 ? float(scene.doublePower[face] / n) : 0.f;
   };
 
   const double cosT = std::cos(g.theta), sinT = std::sin(g.theta);
@@ -763,70 +773,84 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     const float* visibleDepths = acc_.depths[0].data();
     const bool local = scene.local();
     std::vector<double>& outsideRows = acc_.rowOutside[kind];
-    for (int j = 0; j < th; ++j) {
-      const double y = y0 + (j + 0.5) * view.dy;
-      for (std::size_t i = iBegin; i < iEnd; ++i) {
-        const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
-        const std::uint32_t id = ids[at];
-        if (!id) continue;
-        const long long row = (tx + static_cast<long long>(i)) / k;
-        if (row >= rows) continue;
-        const std::size_t rowBase = std::size_t(row) * cols;
-        double& outside = outsideRows[std::size_t(row)];
-        const double d = view.dLo + depthSpan * depths[at];
-        if (kind == 0) {
-          const std::uint32_t face = scene.visibleFace[id - 1];
-          const double power = scene.power[face], dominantShare = scene.dominant[face];
-          const double coverage = scene.coverage[face];
-          const bool layover = scene.layover[face];
-          const std::size_t centre = spread(
-              s * d, scene.rangeWidth[face],
-              [&](std::size_t c, double w) {
-                image.single[rowBase + c] += float(power * w);
-                image.dominant[rowBase + c] += float(power * dominantShare * w);
-                image.shadow[rowBase + c] += float(coverage * w);  // visible coverage
-                if (layover) image.layover[rowBase + c] += float(coverage * w);
-              },
-              power, outside);
-          if (centre == kOutside) continue;
-          image.incidence[rowBase + centre] += scene.incidenceDeg[face];
-          image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
-          image.count[rowBase + centre] += 1.f;
-        } else if (kind == 1) {
-          const std::uint32_t face = acc_.peelFace[id - 1];
-          double none = 0;
-          spread(
-              s * d, scene.rangeWidth[face],
-              [&](std::size_t c, double) { acc_.occluded[rowBase + c] = 1; }, 0.0, none);
-        } else {
-          // Only mirrored facets are drawn: the ray met no real facet first when its visible
-          // hit is mirror-plane ground (or nothing). Any real facet above the plane lies
-          // nearer than every mirrored one, so this is the depth test of real + mirrored.
-          const std::uint32_t visible = visibleIds[at];
-          if (visible && !scene.isGround[scene.visibleFace[visible - 1]]) continue;
-          const std::uint32_t face = acc_.mirrorFace[(id & ~kMirroredBit) - 1];
-          const double power = scene.doublePower[face];
-          if (power <= 0) continue;
-          // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
-          const double zMirrored = y * sinT - d * cosT;
-          double ground = scene.groundZRel;
-          if (local) {
-            // Local planes: the mirrored point must lie behind the visible ground, and the
-            // foot is at the face's ground under the sample.
-            if (visible && depths[at] < visibleDepths[at] - localDepthSlack) continue;
-            const auto& plane = scene.footPlane[face];
-            const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
-            ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
+    // Blocks of whole grid rows, about 16 view columns wide (one cache line of ids): the
+    // samples of a block, taken elevation row by elevation row, write into a few grid rows at
+    // a time (a row-major sweep of the whole tile wrote one grid row per sample, a new cache
+    // line and page each time). Within a grid row the order of the sums is that of the full
+    // sweep (j, then i), so the bits do not change.
+    const long long blockRows = std::max(1, 16 / k);
+    long long rowOf[64];  // block width <= max(16, k) <= 64 columns
+    for (std::size_t b0 = iBegin; b0 < iEnd;) {
+      const long long firstRow = (tx + static_cast<long long>(b0)) / k;
+      const std::size_t b1 =
+          std::min<std::size_t>(iEnd, static_cast<std::size_t>((firstRow + blockRows) * k - tx));
+      for (std::size_t i = b0; i < b1; ++i) rowOf[i - b0] = (tx + static_cast<long long>(i)) / k;
+      for (int j = 0; j < th; ++j) {
+        const double y = y0 + (j + 0.5) * view.dy;
+        for (std::size_t i = b0; i < b1; ++i) {
+          const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
+          const std::uint32_t id = ids[at];
+          if (!id) continue;
+          const long long row = rowOf[i - b0];
+          if (row >= rows) continue;
+          const std::size_t rowBase = std::size_t(row) * cols;
+          double& outside = outsideRows[std::size_t(row)];
+          const double d = view.dLo + depthSpan * depths[at];
+          if (kind == 0) {
+            const std::uint32_t face = scene.visibleFace[id - 1];
+            const double power = scene.power[face], dominantShare = scene.dominant[face];
+            const double coverage = scene.coverage[face];
+            const bool layover = scene.layover[face];
+            const std::size_t centre = spread(
+                s * d, scene.rangeWidth[face],
+                [&](std::size_t c, double w) {
+                  image.single[rowBase + c] += float(power * w);
+                  image.dominant[rowBase + c] += float(power * dominantShare * w);
+                  image.shadow[rowBase + c] += float(coverage * w);  // visible coverage
+                  if (layover) image.layover[rowBase + c] += float(coverage * w);
+                },
+                power, outside);
+            if (centre == kOutside) continue;
+            image.incidence[rowBase + centre] += scene.incidenceDeg[face];
+            image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
+            image.count[rowBase + centre] += 1.f;
+          } else if (kind == 1) {
+            const std::uint32_t face = acc_.peelFace[id - 1];
+            double none = 0;
+            spread(
+                s * d, scene.rangeWidth[face],
+                [&](std::size_t c, double) { acc_.occluded[rowBase + c] = 1; }, 0.0, none);
+          } else {
+            // Only mirrored facets are drawn: the ray met no real facet first when its visible
+            // hit is mirror-plane ground (or nothing). Any real facet above the plane lies
+            // nearer than every mirrored one, so this is the depth test of real + mirrored.
+            const std::uint32_t visible = visibleIds[at];
+            if (visible && !scene.isGround[scene.visibleFace[visible - 1]]) continue;
+            const std::uint32_t face = acc_.mirrorFace[(id & ~kMirroredBit) - 1];
+            const double power = scene.doublePower[face];
+            if (power <= 0) continue;
+            // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
+            const double zMirrored = y * sinT - d * cosT;
+            double ground = scene.groundZRel;
+            if (local) {
+              // Local planes: the mirrored point must lie behind the visible ground, and the
+              // foot is at the face's ground under the sample.
+              if (visible && depths[at] < visibleDepths[at] - localDepthSlack) continue;
+              const auto& plane = scene.footPlane[face];
+              const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
+              ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
+            }
+            const double foot = d + cosT * (zMirrored - ground);
+            const std::size_t c = spread(
+                s * foot, 0.0, [](std::size_t, double) {}, power, outside);
+            if (c == kOutside) continue;
+            image.doubles[rowBase + c] += float(power);
+            image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
+            acc_.countDouble[rowBase + c] += 1.f;                                 // the double
           }
-          const double foot = d + cosT * (zMirrored - ground);
-          const std::size_t c = spread(
-              s * foot, 0.0, [](std::size_t, double) {}, power, outside);
-          if (c == kOutside) continue;
-          image.doubles[rowBase + c] += float(power);
-          image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
-          acc_.countDouble[rowBase + c] += 1.f;                                 // the double
         }
       }
+      b0 = b1;
     }
   };
   // One pass's scatter split over grid rows into `threads` ranges.
@@ -858,6 +882,18 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     const std::size_t stride = std::size_t(tw) + 1;
     const int j0 = int(std::max(0.0, std::floor(yLo) - 1));
     const int j1 = int(std::min(double(th - 1), std::ceil(yHi) + 1));
+    {
+      // Every sample the rows below test lies in columns [floor(xLo) - 1, ceil(xHi) + 1] of
+      // rows [j0, j1]: no ground/empty sample in the 16 x 16 blocks covering them, no count.
+      const int bi0 = int(std::max(0.0, std::floor(xLo) - 1)) / kOpenBlock;
+      const int bi1 = int(std::min(double(tw - 1), std::ceil(xHi) + 1)) / kOpenBlock;
+      const std::size_t blockCols = std::size_t(tw + kOpenBlock - 1) / kOpenBlock;
+      bool open = false;
+      for (int bj = j0 / kOpenBlock; bj <= j1 / kOpenBlock && !open; ++bj)
+        for (int bi = bi0; bi <= bi1 && !open; ++bi)
+          open = acc_.openBlocks[std::size_t(bj) * blockCols + std::size_t(bi)] != 0;
+      if (!open) return 0;
+    }
     for (int j = j0; j <= j1; ++j) {
       const double bandLo = j - 1, bandHi = j + 1;
       double lo = INFINITY, hi = -INFINITY;
@@ -959,11 +995,28 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
           }
         }
       });
+      const std::size_t blockCols = std::size_t(tw + kOpenBlock - 1) / kOpenBlock,
+                        blockRows = std::size_t(th + kOpenBlock - 1) / kOpenBlock;
+      acc_.openBlocks.assign(blockCols * blockRows, 0);
+      detail::parallelRanges(threads, blockRows, 1, [&](int, std::size_t b, std::size_t e) {
+        for (std::size_t bj = b; bj < e; ++bj)
+          for (std::size_t j = bj * kOpenBlock;
+               j < std::min(std::size_t(th), (bj + 1) * kOpenBlock); ++j) {
+            const std::uint16_t* row = acc_.openPrefix.data() + j * stride;
+            for (std::size_t bi = 0; bi < blockCols; ++bi) {
+              const std::size_t i0 = bi * kOpenBlock,
+                                i1 = std::min(std::size_t(tw), i0 + kOpenBlock);
+              if (row[i1] != row[i0]) acc_.openBlocks[bj * blockCols + bi] = 1;
+            }
+          }
+      });
       acc_.mirrorKeep.assign(scene.doubleFace.size(), 0);
       detail::parallelRanges(
           threads, scene.doubleFace.size(), 1024, [&](int, std::size_t b, std::size_t e) {
-            for (std::size_t q = b; q < e; ++q)
+            for (std::size_t q = b; q < e; ++q) {
               acc_.mirrorKeep[q] = mirrorMayCount(mesh.faces[scene.doubleFace[q]], tx, ty, tw, th);
+              if (acc_.mirrorKeep[q] || !options_.cull) normalizeDouble(q);
+            }
           });
     };
     std::optional<detail::Background> cullJob;
@@ -1023,6 +1076,16 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     stats.scatterS += seconds(c0, Clock::now());
   });
   normalize();  // joins the count thread when nothing was drawn
+  for (std::size_t q = 0; q < nDouble; ++q) {
+    if (!doubleDone[q]) {
+      const std::uint32_t face = scene.doubleFace[q];
+      const bool none = cropped(face)
+                            ? !(scene.projectedMirrorArea[q] / sampleArea != 0)
+                            : countSamples(scene, mesh.faces[face], g, view, true, true) == 0;
+      if (none) doubleUnsampled[q] = scene.doublePower[face] * da * dr;
+    }
+    stats.energyUnsampled += doubleUnsampled[q];
+  }
   gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
   gl.DeleteBuffers(4, buffers);
   if (groundBuffer) {
