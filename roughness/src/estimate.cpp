@@ -284,8 +284,9 @@ FloatBuffer firstMinusLast(const PointCloud& cloud, const FloatBuffer& hag, bool
 }
 
 // The canopy surface of a vegetated region: the highest first return per cell. A cell whose top
-// is lower than canopyMinHeightM next to a canopy cell is left out (the pulses went through the
-// edge of a porous crown); low cells amid low cells are gaps and count (the surface there is
+// is lower than canopyMinHeightM next to a canopy cell and not part of a 2 x 2 block of low
+// cells is left out (the pulses went through the edge of a porous crown: a pit one cell wide);
+// low cells in a 2 x 2 low block or amid low cells are gaps and count (the surface there is
 // the ground). The cell is canopyCellM, or with 0
 // the size that holds about 5 first returns at the region's density (the density from the
 // number of occupied 1 m cells; 0.7 m at 10 pulses/m^2): fewer returns per cell leave the top
@@ -343,24 +344,41 @@ CanopySurface canopySurface(const std::vector<double>& fx, const std::vector<dou
       keys.push_back(keyed[a].first), top.push_back(best);
       a = next;
     }
-    // A cell whose highest first return is below canopyMinHeightM beside a canopy cell: pulses
-    // that went through the edge of a porous crown (left out); one amid low cells: a gap in
-    // the canopy, part of its surface.
+    // Low cells (highest first return below canopyMinHeightM): a low cell beside a canopy cell
+    // that is not part of a 2 x 2 block of low cells is a crown edge or a pit (pulses that went
+    // through a porous crown's thin edge, or the outline's cells overlapping it): left out. Low
+    // cells in a 2 x 2 block of low cells (a morphological opening of the low mask) or amid low
+    // cells are gaps in the canopy, part of its surface (the ground). Flags first, then the
+    // compaction (the neighbour look-ups need the uncompacted keys).
     {
-      std::size_t keep = 0;
-      std::vector<char> canopyCell(top.size());
+      std::vector<char> canopyCell(top.size()), drop(top.size(), 0);
       for (std::size_t a = 0; a < top.size(); ++a) canopyCell[a] = top[a] >= options.canopyMinHeightM;
+      // -1: no cell there, 0: low cell, 1: canopy cell.
+      auto cellAt = [&](std::size_t a, int dx, int dy) {
+        const std::uint64_t key = keys[a] + (std::uint64_t(std::int64_t(dx)) << 32) +
+                                  std::uint64_t(std::int64_t(dy));
+        const auto it = std::lower_bound(keys.begin(), keys.end(), key);
+        return it != keys.end() && *it == key ? int(canopyCell[std::size_t(it - keys.begin())])
+                                              : -1;
+      };
       for (std::size_t a = 0; a < top.size(); ++a) {
-        bool drop = false;
-        for (int dx = -1; dx <= 1 && !canopyCell[a] && !drop; ++dx)
-          for (int dy = -1; dy <= 1 && !drop; ++dy) {
-            const std::uint64_t key = keys[a] + (std::uint64_t(std::int64_t(dx)) << 32) +
-                                      std::uint64_t(std::int64_t(dy));
-            const auto it = std::lower_bound(keys.begin(), keys.end(), key);
-            drop = it != keys.end() && *it == key && canopyCell[std::size_t(it - keys.begin())];
+        if (canopyCell[a]) continue;
+        bool besideCanopy = false;
+        for (int dx = -1; dx <= 1 && !besideCanopy; ++dx)
+          for (int dy = -1; dy <= 1 && !besideCanopy; ++dy) besideCanopy = cellAt(a, dx, dy) == 1;
+        bool inLowBlock = false;
+        for (int cx = -1; cx <= 0 && besideCanopy && !inLowBlock; ++cx)
+          for (int cy = -1; cy <= 0 && !inLowBlock; ++cy) {
+            bool all = true;
+            for (int dx = 0; dx <= 1 && all; ++dx)
+              for (int dy = 0; dy <= 1 && all; ++dy) all = cellAt(a, cx + dx, cy + dy) == 0;
+            inLowBlock = all;
           }
-        if (!drop) keys[keep] = keys[a], top[keep++] = top[a];
+        drop[a] = besideCanopy && !inLowBlock;
       }
+      std::size_t keep = 0;
+      for (std::size_t a = 0; a < top.size(); ++a)
+        if (!drop[a]) keys[keep] = keys[a], top[keep++] = top[a];
       keys.resize(keep), top.resize(keep);
     }
     if (top.empty()) return out;

@@ -483,7 +483,8 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   EXPECT_TRUE(forest.vegetated);
   // Canopy height: the 95th percentile (linear interpolation) of the canopy-surface cells: the
   // highest first return per 1 m cell (cells from the region's first point, at 0.3, 0.3), less
-  // the low cells beside a canopy cell (pulses through a crown's edge).
+  // the low cells beside a canopy cell that are not part of a 2 x 2 block of low cells (pulses
+  // through a crown's edge).
   std::map<std::pair<int, int>, double> top;
   for (int i = 0; i < 1000; ++i) {
     const double x = 0.3 + (i % 30) * 0.32, y = 0.3 + (i / 30) * 0.28;
@@ -493,6 +494,10 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   }
   std::vector<double> cells;
   int dropped = 0;
+  auto lowCell = [&](int cx, int cy) {
+    const auto it = top.find({cx, cy});
+    return it != top.end() && it->second < 2.0;
+  };
   for (const auto& [cell, h] : top) {
     bool besideCanopy = false;
     for (int dx = -1; dx <= 1; ++dx)
@@ -500,7 +505,12 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
         const auto it = top.find({cell.first + dx, cell.second + dy});
         besideCanopy |= it != top.end() && it->second >= 2.0;
       }
-    if (h < 2.0 && besideCanopy) {
+    bool inLowBlock = false;  // part of a 2 x 2 block of low cells: a gap
+    for (int cx = cell.first - 1; cx <= cell.first; ++cx)
+      for (int cy = cell.second - 1; cy <= cell.second; ++cy)
+        inLowBlock |= lowCell(cx, cy) && lowCell(cx + 1, cy) && lowCell(cx, cy + 1) &&
+                      lowCell(cx + 1, cy + 1);
+    if (h < 2.0 && besideCanopy && !inLowBlock) {
       ++dropped;
       continue;
     }
@@ -538,6 +548,55 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   EXPECT_EQ(rl.stats[0].surfacePoints, 1000u);
   EXPECT_FALSE(rl.stats[0].canopySurface);
   EXPECT_LT(rl.stats[0].sigmaH, 0.01);
+}
+
+// A flat canopy at 10 m (every pulse with 2 returns, points every 0.25 m over 12 m x 12 m) with
+// a hole of ground points: a 1 m x 1 m hole is a pit (one cell wide under any grid shift: left
+// out, the canopy stays exactly flat); a 4 m x 4 m hole is a gap (2 x 2 blocks of low cells:
+// kept, the ground there is part of the surface; the old rule "low beside canopy is a crown
+// edge" dropped all but its inner cells).
+RoughnessResult canopyWithHole(double holeSide) {
+  PointCloud c;
+  double t = 1000.0;
+  for (int j = 0; j < 48; ++j)
+    for (int i = 0; i < 48; ++i) {
+      const double x = 0.125 + 0.25 * i, y = 0.125 + 0.25 * j;
+      const bool hole = std::abs(x - 6.0) < holeSide / 2 && std::abs(y - 6.0) < holeSide / 2;
+      t += 1e-5;
+      for (int rn = 1; rn <= 2; ++rn) {
+        c.x.push_back(x), c.y.push_back(y);
+        c.z.push_back(100.0 + (rn == 1 && !hole ? 10.0 : 0.0));
+        c.returnNumber.push_back(std::uint8_t(rn));
+        c.numberOfReturns.push_back(2);
+        c.gpsTime.push_back(t);
+        c.classification.push_back(std::uint8_t(rn == 2 ? 2 : 5));
+      }
+    }
+  const RasterF dtm = flatDtm(0, 0, 20.0, 100.0f);
+  EstimateOptions options = gridOptions(20.0);
+  options.canopyCellM = 1.0;
+  return estimateRoughness(c, &dtm, options);
+}
+
+TEST(RoughnessCanopy, PitsLeftOutGapsCounted) {
+  const RoughnessResult pit = canopyWithHole(1.0);
+  ASSERT_EQ(pit.stats.size(), 1u);
+  EXPECT_TRUE(pit.stats[0].canopySurface);
+  EXPECT_EQ(pit.stats[0].sigmaHRaw, 0.0);
+  EXPECT_EQ(pit.stats[0].sigmaH, 0.0);
+  EXPECT_NEAR(pit.stats[0].canopyHeight, 10.0, 1e-6);
+  // The gap: cells keyed from the first point (0.125, 0.125) on grids shifted by half a cell;
+  // a cell is low where all its points lie in the hole (4 <= x, y < 8). Unshifted: 4 x 4 low
+  // cells of 12 x 12 (every low cell in a 2 x 2 block: kept); shifted by half a cell: 3 whole
+  // low cells of 13 along that axis (the partial cells hold canopy points). sigma_raw^2 is the
+  // mean over the four grids of p (1 - p) 10^2 with p the low share.
+  const RoughnessResult gap = canopyWithHole(4.0);
+  auto var = [](double low, double cells) { return low / cells * (1 - low / cells) * 100.0; };
+  // Shifts (0,0), (0.5,0), (0,0.5), (0.5,0.5): 4x4 of 12x12, 4x3 of 12x13 (twice), 3x3 of 13x13.
+  const double expected =
+      std::sqrt((var(16, 144) + 2 * var(12, 156) + var(9, 169)) / 4);
+  EXPECT_NEAR(gap.stats[0].sigmaHRaw, expected, 1e-9);
+  EXPECT_GT(gap.stats[0].sigmaH, 2.0);  // the old rule: the hole's 2 x 2 inner cells only
 }
 
 TEST(RoughnessPulses, FileOrderDoesNotMatter) {

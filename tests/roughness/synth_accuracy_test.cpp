@@ -140,17 +140,21 @@ TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
     EXPECT_EQ(tally.within, tally.eligible) << name << ": worst " << 100 * tally.worst << "%";
     eligible += tally.eligible;
   }
-  EXPECT_GE(eligible, 15);
-  EXPECT_GE(sigmaTally["building"].eligible, 3);  // pitched roofs
-  EXPECT_GE(sigmaTally["high_vegetation"].eligible, 3);
-  EXPECT_GE(sigmaTally["ground"].eligible, 3);
   EXPECT_EQ(shareWithin, shareChecked);
-  EXPECT_GE(shareChecked, 40);
-  EXPECT_GE(canopyChecked, 3);
   EXPECT_EQ(canopyWithin, canopyChecked);
-  // What the automatic choice buys: one plane fails the pitched roofs, 2 m tiles the lawns.
-  EXPECT_LT(oneTally["building"].within, oneTally["building"].eligible);
-  EXPECT_LT(tiledTally["ground"].within, tiledTally["ground"].eligible);
+  // How many regions of each kind the default city (seed 1) holds: the test must not pass
+  // vacuously. Other seeds have other layouts (no pitched roof above the noise, fewer regions).
+  if (so.seed == 1) {
+    EXPECT_GE(eligible, 15);
+    EXPECT_GE(sigmaTally["building"].eligible, 3);  // pitched roofs
+    EXPECT_GE(sigmaTally["high_vegetation"].eligible, 3);
+    EXPECT_GE(sigmaTally["ground"].eligible, 3);
+    EXPECT_GE(shareChecked, 40);
+    EXPECT_GE(canopyChecked, 3);
+    // What the automatic choice buys: one plane fails the pitched roofs, 2 m tiles the lawns.
+    EXPECT_LT(oneTally["building"].within, oneTally["building"].eligible);
+    EXPECT_LT(tiledTally["ground"].within, tiledTally["ground"].eligible);
+  }
 }
 
 }  // namespace

@@ -39,8 +39,9 @@
 // the crowns; sigma_h there is that of the canopy surface (sigma source "canopy_surface"; only
 // with surface = First): the highest first return per canopy cell (canopyCellM, 0: the size that
 // holds about 5 first returns, 0.7 m at 10 pulses/m^2); a cell lower than canopyMinHeightM next
-// to a canopy cell is left out (pulses through a crown's thin edge), low cells amid low cells
-// are gaps and count; the standard deviation of the cell heights about their mean (no plane:
+// to a canopy cell and not part of a 2 x 2 block of low cells is left out (a pit or crown edge:
+// pulses through a crown's thin edge; one cell wide), low cells in such a block or amid low
+// cells are gaps and count (a morphological opening of the low mask); the standard deviation of the cell heights about their mean (no plane:
 // heights are above the ground already) less, in quadrature, the variogram nugget 2 g(1) - g(2)
 // (g: semivariance at 1 and 2 cells; the cell-to-cell noise of how deep the first return lies
 // in a porous crown), averaged over four grids shifted by half a cell. The canopy height is the
