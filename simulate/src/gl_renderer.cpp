@@ -127,6 +127,9 @@ struct Accumulators {
   std::vector<std::uint8_t> mirrorKeep;              // per double entry: drawn in this tile
   std::vector<std::uint16_t> openPrefix;  // per tile row: prefix counts of ground/empty samples
   std::vector<std::uint8_t> openBlocks;   // per 16 x 16 block of a tile: any such sample
+  // Sub-pixel positions (psf_position "subpixel" only): per cell, the double bounce's sums of
+  // power x offset (the single bounce's are in the image's own offset layers).
+  std::vector<float> doubleAzimuth, doubleRange;
 };
 
 class GlSarRenderer final : public SarRenderer {
@@ -553,6 +556,28 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   SarImage image;
   image.grid = grid;
   const std::size_t cells = grid.cells();
+  const bool subpixel = sensor.psf && sensor.psfPosition == "subpixel";
+  // Point-like triangles (narrower in azimuth than one sample): their azimuth, in grid rows from
+  // the grid's edge, is their centroid's; NaN for the others (their samples' azimuth lines).
+  std::vector<float> pointAzimuth;
+  if (subpixel) {
+    pointAzimuth.assign(mesh.faces.size(), std::numeric_limits<float>::quiet_NaN());
+    detail::parallelRanges(threads, mesh.faces.size(), 4096,
+                           [&](int, std::size_t b, std::size_t e) {
+                             for (std::size_t fi = b; fi < e; ++fi) {
+                               double lo = INFINITY, hi = -INFINITY, sum = 0;
+                               for (std::uint32_t v : mesh.faces[fi]) {
+                                 if (v >= nv) break;  // prepare() has refused such a mesh already
+                                 const Vec3 p{scene.vertices[3 * v], scene.vertices[3 * v + 1],
+                                              scene.vertices[3 * v + 2]};
+                                 const double x = g.azimuth(p);
+                                 lo = std::min(lo, x), hi = std::max(hi, x), sum += x;
+                               }
+                               if (hi - lo < view.dx)
+                                 pointAzimuth[fi] = float((sum / 3 - view.xLo) / da);
+                             }
+                           });
+  }
   {
     // The layers double as accumulators (zeroed; fresh memory for the caller, faulted in by
     // all threads at once), plus two per-cell buffers the renderer keeps between renders.
@@ -573,6 +598,16 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     else
       detail::assignFresh(acc_.occluded, cells, std::uint8_t(0));
     for (auto& r : acc_.rowOutside) r.assign(std::size_t(grid.rows), 0.0);
+    if (subpixel) {
+      for (auto* layer : {&image.azimuthOffset, &image.rangeOffset})
+        detail::assignFresh(*layer, cells, 0.f);
+      for (auto* layer : {&acc_.doubleAzimuth, &acc_.doubleRange}) {
+        if (layer->size() == cells)
+          std::fill(layer->begin(), layer->end(), 0.f);
+        else
+          detail::assignFresh(*layer, cells, 0.f);
+      }
+    }
     stats.prepareS += seconds(a0, Clock::now());
   }
 
@@ -741,7 +776,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
         outsideSink += power * da * dr;
         return kOutside;
       }
-      add(std::size_t(centre), 1.0);
+      add(std::size_t(centre), 1.0, x - (centre + 0.5));
       return std::size_t(centre);
     }
     const double lo = x - 0.5 * width, hi = x + 0.5 * width;
@@ -749,7 +784,8 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     for (double c = std::max(0.0, std::floor(lo)); c <= std::min(double(cols) - 1, hi); ++c) {
       const double overlap = std::min(hi, c + 1) - std::max(lo, c);
       if (overlap <= 0) continue;
-      add(std::size_t(c), overlap / width);
+      // The share's own position: the middle of the overlap, from the cell's centre.
+      add(std::size_t(c), overlap / width, 0.5 * (std::max(lo, c) + std::min(hi, c + 1)) - c - 0.5);
       outside -= overlap / width;
     }
     if (outside > 1e-9) outsideSink += outside * power * da * dr;
@@ -801,13 +837,24 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
             const double power = scene.power[face], dominantShare = scene.dominant[face];
             const double coverage = scene.coverage[face];
             const bool layover = scene.layover[face];
+            double azimuthOffset = 0;
+            if (subpixel) {
+              const float point = pointAzimuth[face];
+              azimuthOffset =
+                  (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
+                  double(row) - 0.5;
+            }
             const std::size_t centre = spread(
                 s * d, scene.rangeWidth[face],
-                [&](std::size_t c, double w) {
+                [&](std::size_t c, double w, double rangeOffset) {
                   image.single[rowBase + c] += float(power * w);
                   image.dominant[rowBase + c] += float(power * dominantShare * w);
                   image.shadow[rowBase + c] += float(coverage * w);  // visible coverage
                   if (layover) image.layover[rowBase + c] += float(coverage * w);
+                  if (subpixel) {
+                    image.azimuthOffset[rowBase + c] += float(power * w * azimuthOffset);
+                    image.rangeOffset[rowBase + c] += float(power * w * rangeOffset);
+                  }
                 },
                 power, outside);
             if (centre == kOutside) continue;
@@ -819,7 +866,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
             double none = 0;
             spread(
                 s * d, scene.rangeWidth[face],
-                [&](std::size_t c, double) { acc_.occluded[rowBase + c] = 1; }, 0.0, none);
+                [&](std::size_t c, double, double) { acc_.occluded[rowBase + c] = 1; }, 0.0, none);
           } else {
             // Only mirrored facets are drawn: the ray met no real facet first when its visible
             // hit is mirror-plane ground (or nothing). Any real facet above the plane lies
@@ -841,10 +888,20 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
               ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
             }
             const double foot = d + cosT * (zMirrored - ground);
+            double rangeOffset = 0;
             const std::size_t c = spread(
-                s * foot, 0.0, [](std::size_t, double) {}, power, outside);
+                s * foot, 0.0, [&](std::size_t, double, double inCell) { rangeOffset = inCell; },
+                power, outside);
             if (c == kOutside) continue;
             image.doubles[rowBase + c] += float(power);
+            if (subpixel) {
+              const float point = pointAzimuth[face];
+              const double azimuthOffset =
+                  (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
+                  double(row) - 0.5;
+              acc_.doubleAzimuth[rowBase + c] += float(power * azimuthOffset);
+              acc_.doubleRange[rowBase + c] += float(power * rangeOffset);
+            }
             image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
             acc_.countDouble[rowBase + c] += 1.f;                                 // the double
           }
@@ -1107,6 +1164,11 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       image.incidence[c] = n > 0 ? image.incidence[c] / n : nan;
       image.height[c] = n > 0 ? static_cast<float>(o[2] + image.height[c] / double(n)) : nan;
       image.count[c] = n + acc_.countDouble[c];
+      if (subpixel) {
+        const float p = image.intensity[c];
+        image.azimuthOffset[c] = p > 0 ? (image.azimuthOffset[c] + acc_.doubleAzimuth[c]) / p : 0.f;
+        image.rangeOffset[c] = p > 0 ? (image.rangeOffset[c] + acc_.doubleRange[c]) / p : 0.f;
+      }
     }
   });
   for (const auto& perRow : acc_.rowOutside)

@@ -100,6 +100,7 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
                      "range_resolution_m",
                      "psf_half_width",
                      "psf_window",
+                     "psf_position",
                      "comment"},
                     context);
   SensorConfig s;
@@ -223,6 +224,12 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
           concat(context, ": key 'psf_window': '", text, "' is not \"none\" or \"hamming\""));
     s.psfWindow = text;
   }
+  if (readOptional(j, "psf_position", text, context)) {
+    if (text != "subpixel" && text != "pixel")
+      throw Error(
+          concat(context, ": key 'psf_position': '", text, "' is not \"subpixel\" or \"pixel\""));
+    s.psfPosition = text;
+  }
   std::string comment;
   readOptional(j, "comment", comment, context);
   return s;
@@ -271,6 +278,7 @@ nlohmann::json SensorConfig::toJson() const {
     if (rangeResolutionM) j["range_resolution_m"] = *rangeResolutionM;
     j["psf_half_width"] = psfHalfWidth;
     j["psf_window"] = psfWindow;
+    j["psf_position"] = psfPosition;
   }
   return j;
 }

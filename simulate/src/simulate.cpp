@@ -63,7 +63,9 @@ SarImage simulate(const TriangleMesh& mesh, const SensorConfig& sensor, SarRende
     o.halfWidth = sensor.psfHalfWidth;
     o.hamming = sensor.psfWindow == "hamming";
     const std::vector<float> reference = image.intensity;
-    applyPsf(image.grid.rows, image.grid.cols, reference, {&image.intensity, &image.dominant}, o);
+    const bool subpixel = !image.azimuthOffset.empty();  // the renderer's sub-pixel positions
+    applyPsf(image.grid.rows, image.grid.cols, reference, {&image.intensity, &image.dominant}, o,
+             subpixel ? &image.azimuthOffset : nullptr, subpixel ? &image.rangeOffset : nullptr);
   }
   if (sensor.speckle) {
     const std::vector<float> total = image.intensity;

@@ -10,6 +10,7 @@
 #include <numeric>
 
 #include "lisar/core/error.hpp"
+#include "lisar/simulate/psf.hpp"
 #include "test_support.hpp"
 
 namespace lisar {
@@ -651,6 +652,104 @@ TEST(Renderer, LocalGroundInTheSinglePlaneGivesTheSameBits) {
   } catch (const Error& e) {
     EXPECT_STREQ(e.what(), "mesh: 3 ground_z values for 24 vertices");
   }
+}
+
+// A point-like strong scatterer: a small triangle facing the sensor (every point at one range),
+// narrower in azimuth than one sensor-view sample, its centroid at `azimuth` (f.P) and `range`
+// (-u.P); 0.36 m^2 of sigma0 = 50 on a 21 x 21 grid of 1 m pixels whose pixel (10, 10) is
+// centred at azimuth 10, range 10 (so the power per cell area before the response is 18).
+struct PointScene {
+  TriangleMesh mesh;
+  SensorConfig sensor;
+};
+PointScene pointScatterer(double azimuth, double range, int oversampling) {
+  PointScene p;
+  p.sensor = quietSensor(35);
+  p.sensor.headingDeg = 0;
+  p.sensor.oversampling = oversampling;
+  p.sensor.materials = {SarMaterial{50.0, 1.0, 0.0, 1.0, 0.0}};
+  p.sensor.psf = true;
+  p.sensor.rows = p.sensor.cols = 21;
+  p.sensor.azimuth0M = 0;
+  p.sensor.range0M = 0;
+  const SarGeometry g(p.sensor);
+  // Centroid C with f.C = azimuth, -u.C = range, at z = 5 (heading 0: f = y, -u.P = sin x - cos z).
+  const double z = 5, x = (range + z * std::cos(g.theta)) / std::sin(g.theta);
+  const Vec3 c{x, azimuth, z};
+  auto at = [&](double a, double b) {  // a along f, b along e (both perpendicular to u)
+    return Vec3{c[0] + a * g.f[0] + b * g.e[0], c[1] + a * g.f[1] + b * g.e[1],
+                c[2] + a * g.f[2] + b * g.e[2]};
+  };
+  // Centroid at (0, 0): (-0.15 + 0.15 + 0) / 3 and (-0.8 - 0.8 + 1.6) / 3.
+  p.mesh.vertices = {at(-0.15, -0.8), at(0.15, -0.8), at(0.0, 1.6)};
+  p.mesh.faces = {{0, 1, 2}};
+  return p;
+}
+
+// Sub-pixel impulse response (closed form): a point scatterer at azimuth 10.3, range 9.63 (0.3
+// row and -0.37 column from pixel (10, 10)'s centre) gives 18 x sinc^2((i - 0.3) / 1.5) sinc^2((j
+// + 0.37) / 1.5), each factor normalised over its 17 samples, at pixel (10 + i, 10 + j); the
+// whole-pixel response (psf_position "pixel") does not.
+TEST(Renderer, PointScattererAtASubPixelPositionGetsTheShiftedSincSquared) {
+  PointScene p = pointScatterer(10.3, 9.63, 2);  // k = 2: samples at azimuth 9.75 and 10.25
+  RenderStats stats;
+  const SarImage image = simulate(p.mesh, p.sensor, renderer(), &stats);
+  ASSERT_EQ(image.grid.rows, 21);
+  const int cols = 21;
+  EXPECT_EQ(stats.energyUnsampled, 0);
+  ASSERT_EQ(image.azimuthOffset.size(), std::size_t(21 * 21));
+  // The renderer's positions: the triangle's centroid in azimuth (not its sample's line, 10.25)
+  // and its exact range.
+  EXPECT_NEAR(image.azimuthOffset[10 * cols + 10], 0.3, 1e-5);
+  EXPECT_NEAR(image.rangeOffset[10 * cols + 10], -0.37, 1e-4);
+  const auto wa = psfWeights(1.5, 8, false, 0.3), wr = psfWeights(1.5, 8, false, -0.37);
+  double sum = 0, worst = 0;
+  for (int r = 0; r < 21; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const double v = image.intensity[std::size_t(r) * cols + c];
+      sum += v;
+      const int i = r - 10, j = c - 10;
+      const double expected =
+          std::abs(i) <= 8 && std::abs(j) <= 8 ? 18.0 * wa[i + 8] * wr[j + 8] : 0.0;
+      worst = std::max(worst, std::abs(v - expected));
+    }
+  EXPECT_LT(worst, 1e-4 * 18.0);
+  EXPECT_NEAR(sum, 18.0, 1e-4 * 18.0);  // energy: sigma0 A / cell area
+  // The sinc^2 samples at the right offsets, against the formula itself.
+  auto at = [&](int i, int j) {
+    return double(image.intensity[std::size_t(10 + i) * cols + 10 + j]);
+  };
+  EXPECT_NEAR(at(0, -1) / at(0, 1), psfIntensity(-1 + 0.37, 1.5) / psfIntensity(1 + 0.37, 1.5),
+              1e-3);
+  EXPECT_NEAR(at(1, 0) / at(-1, 0), psfIntensity(1 - 0.3, 1.5) / psfIntensity(-1 - 0.3, 1.5), 1e-3);
+  // The same scene with the whole-pixel response: symmetric about pixel (10, 10).
+  p.sensor.psfPosition = "pixel";
+  const SarImage whole = simulate(p.mesh, p.sensor, renderer());
+  EXPECT_TRUE(whole.azimuthOffset.empty());
+  auto wholeAt = [&](int i, int j) {
+    return double(whole.intensity[std::size_t(10 + i) * cols + 10 + j]);
+  };
+  EXPECT_NEAR(wholeAt(0, -1) / wholeAt(0, 1), 1.0, 1e-4);
+  EXPECT_GT(at(0, -1) / at(0, 1), 2.0);  // the sub-pixel one leans towards its true range
+}
+
+// A point scatterer at a pixel centre: offsets 0 (to float rounding) and the image of the
+// whole-pixel response.
+TEST(Renderer, PointScattererAtAPixelCentreGetsTheWholePixelResponse) {
+  PointScene p = pointScatterer(10.0, 10.0, 1);  // k = 1: the sample line at azimuth 10
+  const SarImage sub = simulate(p.mesh, p.sensor, renderer());
+  const int cols = 21;
+  EXPECT_NEAR(sub.azimuthOffset[10 * cols + 10], 0.0, 1e-5);
+  EXPECT_NEAR(sub.rangeOffset[10 * cols + 10], 0.0, 1e-4);
+  p.sensor.psfPosition = "pixel";
+  const SarImage whole = simulate(p.mesh, p.sensor, renderer());
+  ASSERT_EQ(sub.intensity.size(), whole.intensity.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < sub.intensity.size(); ++i)
+    worst = std::max(worst, double(std::abs(sub.intensity[i] - whole.intensity[i])));
+  EXPECT_LT(worst, 1e-4 * 18.0);
+  EXPECT_NEAR(whole.intensity[10 * cols + 10], 18.0 * std::pow(psfWeights(1.5, 8, false)[8], 2),
+              1e-4);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 
 #include "lisar/core/error.hpp"
@@ -219,6 +220,82 @@ TEST(Psf, SpreadsStrongPixelsWithSincSquaredAndKeepsEnergy) {
   double sum = 0;
   for (double v : w) sum += v;
   EXPECT_NEAR(sum, 1.0, 1e-12);
+}
+
+// Sub-pixel response (closed form): a strong pixel whose returns sit at (0.3, -0.37) pixels from
+// its centre spreads as sinc^2((i - 0.3) / 2) sinc^2((j + 0.37) / 1.5), each factor normalised
+// over its 2 x 6 + 1 samples; the energy is kept.
+TEST(Psf, SubPixelPositionShiftsTheSincSquared) {
+  const int rows = 21, cols = 21;
+  std::vector<float> image(rows * cols, 0.f), az(rows * cols, 0.f), rg(rows * cols, 0.f);
+  image[10 * cols + 10] = 100.f;
+  az[10 * cols + 10] = 0.3f;
+  rg[10 * cols + 10] = -0.37f;
+  PsfOptions o;
+  o.azimuthResolutionPx = 2.0;
+  o.rangeResolutionPx = 1.5;
+  o.halfWidth = 6;
+  std::vector<float> out = image;
+  applyPsf(rows, cols, image, {&out}, o, &az, &rg);
+  double sum = 0, worst = 0;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const int i = r - 10, j = c - 10;
+      double expected = 0;
+      if (std::abs(i) <= 6 && std::abs(j) <= 6) {
+        double na = 0, nr = 0;
+        for (int t = -6; t <= 6; ++t)
+          na += psfIntensity(t - 0.3f, 2.0), nr += psfIntensity(t + 0.37f, 1.5);
+        expected = 100 * psfIntensity(i - 0.3f, 2.0) / na * psfIntensity(j + 0.37f, 1.5) / nr;
+      }
+      sum += out[r * cols + c];
+      worst = std::max(worst, std::abs(out[r * cols + c] - expected));
+    }
+  EXPECT_LT(worst, 1e-5 * 100);
+  EXPECT_NEAR(sum, 100.0, 1e-4);
+  // sinc^2 itself: 1 at 0, nulls at whole multiples of the resolution, (2/pi)^2 half way.
+  EXPECT_EQ(psfIntensity(0, 1.5), 1.0);
+  EXPECT_NEAR(psfIntensity(3.0, 1.5), 0.0, 1e-30);
+  EXPECT_NEAR(psfIntensity(0.75, 1.5), 4 / (M_PI * M_PI), 1e-15);
+  // The sampled response keeps its energy at any offset (Poisson summation: the sum over all
+  // integers of sinc^2((i - f) / res) is res for res >= 1); the +-h samples miss at most the
+  // tails, sum over |i| > h of res^2 / (pi (i - f))^2 <= 2 res^2 / (pi^2 (h - 1)).
+  const int h = 256;
+  for (double res : {1.0, 1.5, 2.7})
+    for (double f : {0.0, 0.25, 0.3, 0.5, -0.37}) {
+      double total = 0;
+      for (int i = -h; i <= h; ++i) total += psfIntensity(i - f, res);
+      const double tail = 2 * res * res / (M_PI * M_PI * (h - 1));
+      EXPECT_LE(total, res + 1e-12) << res << " " << f;
+      EXPECT_GE(total, res - tail) << res << " " << f;
+    }
+  // Zero offsets are the whole-pixel response, bit for bit (with the window too).
+  for (bool hamming : {false, true}) {
+    std::vector<float> noisy(rows * cols);
+    for (int i = 0; i < rows * cols; ++i) noisy[i] = float(0.5 + 3 * ((i * 7919) % 13) / 13.0);
+    std::vector<float> zeros(rows * cols, 0.f), a = noisy, b = noisy;
+    o.hamming = hamming;
+    applyPsf(rows, cols, noisy, {&a}, o);
+    applyPsf(rows, cols, noisy, {&b}, o, &zeros, &zeros);
+    EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0) << hamming;
+    EXPECT_NE(a, noisy);
+  }
+}
+
+TEST(Sensor, PsfPositionKey) {
+  const auto parse = [](const std::string& text) {
+    return parseSensor(nlohmann::json::parse(text), "s.json");
+  };
+  EXPECT_EQ(parse(R"({"incidence_deg": 30})").psfPosition, "subpixel");
+  const SensorConfig pixel =
+      parse(R"({"incidence_deg": 30, "psf": true, "psf_position": "pixel"})");
+  EXPECT_EQ(pixel.psfPosition, "pixel");
+  EXPECT_EQ(pixel.toJson()["psf_position"], "pixel");
+  EXPECT_EQ(parseSensor(pixel.toJson(), "meta").psfPosition, "pixel");
+  EXPECT_EQ(parseError(R"({"incidence_deg": 30, "psf_position": "exact"})"),
+            "s.json: key 'psf_position': 'exact' is not \"subpixel\" or \"pixel\"");
+  EXPECT_EQ(parseError(R"({"incidence_deg": 30, "psf_position": 1})"),
+            "s.json: key 'psf_position': wrong type (number)");
 }
 
 }  // namespace

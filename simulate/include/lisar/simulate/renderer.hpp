@@ -36,6 +36,12 @@ struct SarImage {
   std::vector<float> incidence;  // mean local incidence of the visible samples, degrees (NaN: none)
   std::vector<float> height;     // mean z of the visible scatterers, mesh coordinates (NaN: none)
   std::vector<float> count;      // sensor-view samples contributing (single + double)
+  // Power-weighted mean position of the cell's returns (single + double) from its centre, in
+  // pixels (azimuth: rows, range: columns); a sample sits at its exact range and at its
+  // azimuth line, or at its triangle's centroid when the triangle is narrower in azimuth than
+  // one sample (point-like). Filled only when the sensor asks for the sub-pixel impulse
+  // response (psf with psf_position "subpixel"), else empty; 0 where the cell has no power.
+  std::vector<float> azimuthOffset, rangeOffset;
   void allocate(const SarGrid& g);
 };
 

@@ -62,6 +62,10 @@ struct SensorConfig {
   std::optional<double> azimuthResolutionM, rangeResolutionM;
   int psfHalfWidth = 8;
   std::string psfWindow = "none";  // "none" | "hamming"
+  // psf_position: "subpixel" centres each strong pixel's response at the power-weighted mean
+  // position of its returns within the cell (the renderer's exact ranges and azimuths);
+  // "pixel" at the cell centre (whole-pixel offsets, the response of earlier versions).
+  std::string psfPosition = "subpixel";
 
   nlohmann::json toJson() const;
 };
