@@ -283,19 +283,30 @@ FloatBuffer firstMinusLast(const PointCloud& cloud, const FloatBuffer& hag, bool
   return diff;
 }
 
-// The canopy surface of a vegetated region: the highest first return per cell. A cell whose top
-// is lower than canopyMinHeightM next to a canopy cell and not part of a 2 x 2 block of low
-// cells is left out (the pulses went through the edge of a porous crown: a pit one cell wide);
-// low cells in a 2 x 2 low block or amid low cells are gaps and count (the surface there is
-// the ground). The cell is canopyCellM, or with 0
-// the size that holds about 5 first returns at the region's density (the density from the
-// number of occupied 1 m cells; 0.7 m at 10 pulses/m^2): fewer returns per cell leave the top
-// of a porous crown undersampled, more blur the crown's shape. sigma is the standard deviation
-// of the cell heights about their mean (the heights are above the ground already: no plane),
-// less the variogram's nugget -- the cell-to-cell noise of the top-return depth, 2 g(1) - g(2)
-// with g(k) the semivariance at a lag of k cells along the axes -- in quadrature. The canopy
-// height is the canopyPercentile-th percentile of the cell heights. Variance and nugget are
-// averaged over four grids shifted by half a cell.
+// The canopy surface of a vegetated region: the highest first return per cell, the cell
+// canopyCellM or, with 0, the size that holds about 5 first returns at the region's density
+// (first returns per 1 m cell over the region's interior 1 m cells -- those whose four
+// neighbours hold returns too, so that the outline's partial cells do not dilute it -- or over
+// every occupied 1 m cell when fewer than 4 are interior; 0.7 m at 10 pulses/m^2): fewer
+// returns per cell leave the top of a porous crown undersampled, more blur the crown's shape.
+// Low cells (top below canopyMinHeightM): gaps in the canopy are at least two cells across;
+// the low cells of a 2 x 2 block of low cells (gap cores) and the low cells next to a core (the
+// rest of the gap, one reconstruction step of the morphological opening) count, and so do low
+// cells with no canopy cell beside them (open ground); any other low cell next to a canopy cell
+// is a pit or a crown edge -- every pulse in it went through a porous crown's thin edge, or the
+// outline's cells overlap the crown's rim -- and is left out. A canopy cell bordering a counted
+// gap cell straddles the gap's edge: it counts as the mixture of its top (share 1 - g) and the
+// mean of its low returns (share g), g = (q - p) / (1 - p) clamped to [0, 1], q its share of low
+// first returns, p the share of low first returns in the interior canopy cells (all eight
+// neighbours canopy: the crowns' pass-through share). sigma is the standard deviation of these
+// cell heights about their mean (the heights are above the ground already: no plane), less the
+// variogram's nugget -- the cell-to-cell noise of the top-return depth, 2 g(1) - g(2) with g(k)
+// the semivariance of the cell tops at a lag of k cells along the axes -- in quadrature. The
+// canopy height is the canopyPercentile-th percentile of the cell tops (unshifted grid).
+// Variance and nugget are averaged over 16 grids shifted by quarter cells along each axis (the
+// statistic depends on where cell edges fall: crowns are a few cells wide). This is the synth's
+// truth: the RMS of the top surface (crowns solid) above the terrain over the region's area,
+// gaps included.
 struct CanopySurface {
   double sigma = kNaN, sigmaRaw = kNaN, robustSigma = kNaN, height = kNaN;
   std::size_t cells = 0;
@@ -304,89 +315,127 @@ CanopySurface canopySurface(const std::vector<double>& fx, const std::vector<dou
                             const std::vector<double>& firstH, const EstimateOptions& options,
                             std::vector<std::pair<std::uint64_t, std::size_t>>& keyed) {
   CanopySurface out;
-  auto cellKey = [&](std::size_t k, double inv) {
-    const auto cx = std::int64_t(std::floor((fx[k] - fx[0]) * inv)) + (1 << 20);
-    const auto cy = std::int64_t(std::floor((fy[k] - fy[0]) * inv)) + (1 << 20);
+  constexpr std::uint64_t kRow = std::uint64_t(1) << 32;  // key step of one cell in x
+  auto cellKey = [&](std::size_t k, double inv, double sx, double sy) {
+    const auto cx = std::int64_t(std::floor((fx[k] - fx[0]) * inv + sx)) + (1 << 20);
+    const auto cy = std::int64_t(std::floor((fy[k] - fy[0]) * inv + sy)) + (1 << 20);
     return std::uint64_t(cx) << 32 | std::uint64_t(cy);
   };
   double cell = options.canopyCellM;
   if (!(cell > 0)) {
     keyed.clear();
-    for (std::size_t k = 0; k < firstH.size(); ++k) keyed.emplace_back(cellKey(k, 1.0), k);
+    for (std::size_t k = 0; k < firstH.size(); ++k) keyed.emplace_back(cellKey(k, 1.0, 0, 0), k);
     std::sort(keyed.begin(), keyed.end());
-    std::size_t occupied = 0;
-    for (std::size_t a = 0; a < keyed.size(); ++a)
-      occupied += a == 0 || keyed[a].first != keyed[a - 1].first;
-    const double density = double(firstH.size()) / double(std::max<std::size_t>(occupied, 1));
+    std::vector<std::uint64_t> metre;  // occupied 1 m cells and their return counts
+    std::vector<double> count;
+    for (std::size_t a = 0; a < keyed.size(); ++a) {
+      if (a == 0 || keyed[a].first != keyed[a - 1].first)
+        metre.push_back(keyed[a].first), count.push_back(0);
+      count.back() += 1;
+    }
+    auto occupied = [&](std::uint64_t key) {
+      return std::binary_search(metre.begin(), metre.end(), key);
+    };
+    double interiorReturns = 0, interiorCells = 0;
+    for (std::size_t a = 0; a < metre.size(); ++a)
+      if (occupied(metre[a] + 1) && occupied(metre[a] - 1) && occupied(metre[a] + kRow) &&
+          occupied(metre[a] - kRow))
+        interiorReturns += count[a], interiorCells += 1;
+    const double density = interiorCells >= 4
+                               ? interiorReturns / interiorCells
+                               : double(firstH.size()) / double(std::max<std::size_t>(metre.size(), 1));
     cell = std::clamp(std::sqrt(5.0 / density), 0.25, 5.0);
   }
-  // The statistics of the cell heights depend on where the cell boundaries fall (crowns are a
-  // few cells wide): averaged over four grids shifted by half a cell.
   const double inv = 1.0 / cell;
   std::vector<std::uint64_t> keys;
-  std::vector<double> top;
+  std::vector<double> top, allN, lowN, lowMean, gapShare;
+  std::vector<char> canopyCell, core, drop;
   double sumVariance = 0, sumNoise = 0;
-  for (int shift = 0; shift < 4; ++shift) {
-    const double sx = 0.5 * (shift & 1), sy = 0.5 * (shift >> 1);
+  constexpr int kShifts = 4;  // grids shifted by quarter cells along each axis
+  for (int shift = 0; shift < kShifts * kShifts; ++shift) {
+    const double sx = double(shift % kShifts) / kShifts, sy = double(shift / kShifts) / kShifts;
     keyed.clear();
-    for (std::size_t k = 0; k < firstH.size(); ++k) {
-      const auto cx = std::int64_t(std::floor((fx[k] - fx[0]) * inv + sx)) + (1 << 20);
-      const auto cy = std::int64_t(std::floor((fy[k] - fy[0]) * inv + sy)) + (1 << 20);
-      keyed.emplace_back(std::uint64_t(cx) << 32 | std::uint64_t(cy), k);
-    }
+    for (std::size_t k = 0; k < firstH.size(); ++k) keyed.emplace_back(cellKey(k, inv, sx, sy), k);
     std::sort(keyed.begin(), keyed.end());
-    keys.clear(), top.clear();
+    keys.clear(), top.clear(), allN.clear(), lowN.clear(), lowMean.clear();
     for (std::size_t a = 0; a < keyed.size();) {
       std::size_t next = a;
-      double best = -INFINITY;
-      for (; next < keyed.size() && keyed[next].first == keyed[a].first; ++next)
-        best = std::max(best, firstH[keyed[next].second]);
+      double best = -INFINITY, low = 0, lowSum = 0;
+      for (; next < keyed.size() && keyed[next].first == keyed[a].first; ++next) {
+        const double h = firstH[keyed[next].second];
+        best = std::max(best, h);
+        if (h < options.canopyMinHeightM) low += 1, lowSum += h;
+      }
       keys.push_back(keyed[a].first), top.push_back(best);
+      allN.push_back(double(next - a)), lowN.push_back(low);
+      lowMean.push_back(low > 0 ? lowSum / low : 0.0);
       a = next;
     }
-    // Low cells (highest first return below canopyMinHeightM): a low cell beside a canopy cell
-    // that is not part of a 2 x 2 block of low cells is a crown edge or a pit (pulses that went
-    // through a porous crown's thin edge, or the outline's cells overlapping it): left out. Low
-    // cells in a 2 x 2 block of low cells (a morphological opening of the low mask) or amid low
-    // cells are gaps in the canopy, part of its surface (the ground). Flags first, then the
-    // compaction (the neighbour look-ups need the uncompacted keys).
-    {
-      std::vector<char> canopyCell(top.size()), drop(top.size(), 0);
-      for (std::size_t a = 0; a < top.size(); ++a) canopyCell[a] = top[a] >= options.canopyMinHeightM;
-      // -1: no cell there, 0: low cell, 1: canopy cell.
-      auto cellAt = [&](std::size_t a, int dx, int dy) {
-        const std::uint64_t key = keys[a] + (std::uint64_t(std::int64_t(dx)) << 32) +
-                                  std::uint64_t(std::int64_t(dy));
-        const auto it = std::lower_bound(keys.begin(), keys.end(), key);
-        return it != keys.end() && *it == key ? int(canopyCell[std::size_t(it - keys.begin())])
-                                              : -1;
-      };
-      for (std::size_t a = 0; a < top.size(); ++a) {
-        if (canopyCell[a]) continue;
-        bool besideCanopy = false;
-        for (int dx = -1; dx <= 1 && !besideCanopy; ++dx)
-          for (int dy = -1; dy <= 1 && !besideCanopy; ++dy) besideCanopy = cellAt(a, dx, dy) == 1;
-        bool inLowBlock = false;
-        for (int cx = -1; cx <= 0 && besideCanopy && !inLowBlock; ++cx)
-          for (int cy = -1; cy <= 0 && !inLowBlock; ++cy) {
-            bool all = true;
-            for (int dx = 0; dx <= 1 && all; ++dx)
-              for (int dy = 0; dy <= 1 && all; ++dy) all = cellAt(a, cx + dx, cy + dy) == 0;
-            inLowBlock = all;
-          }
-        drop[a] = besideCanopy && !inLowBlock;
-      }
-      std::size_t keep = 0;
-      for (std::size_t a = 0; a < top.size(); ++a)
-        if (!drop[a]) keys[keep] = keys[a], top[keep++] = top[a];
-      keys.resize(keep), top.resize(keep);
+    const std::size_t n = top.size();
+    canopyCell.assign(n, 0), core.assign(n, 0), drop.assign(n, 0), gapShare.assign(n, 0.0);
+    for (std::size_t a = 0; a < n; ++a) canopyCell[a] = top[a] >= options.canopyMinHeightM;
+    // The index of the cell (dx, dy) cells away from cell a, or n when there is none.
+    auto neighbour = [&](std::size_t a, int dx, int dy) {
+      const std::uint64_t key = keys[a] + std::uint64_t(std::int64_t(dx)) * kRow +
+                                std::uint64_t(std::int64_t(dy));
+      const auto it = std::lower_bound(keys.begin(), keys.end(), key);
+      return it != keys.end() && *it == key ? std::size_t(it - keys.begin()) : n;
+    };
+    auto lowAt = [&](std::size_t a, int dx, int dy) {
+      const std::size_t b = neighbour(a, dx, dy);
+      return b < n && !canopyCell[b];
+    };
+    auto anyNeighbour = [&](std::size_t a, auto&& test) {
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) {
+          const std::size_t b = neighbour(a, dx, dy);
+          if ((dx || dy) && b < n && test(b)) return true;
+        }
+      return false;
+    };
+    for (std::size_t a = 0; a < n; ++a)
+      for (int cx = -1; cx <= 0 && !canopyCell[a] && !core[a]; ++cx)
+        for (int cy = -1; cy <= 0 && !core[a]; ++cy)
+          core[a] = lowAt(a, cx, cy) && lowAt(a, cx + 1, cy) && lowAt(a, cx, cy + 1) &&
+                    lowAt(a, cx + 1, cy + 1);
+    for (std::size_t a = 0; a < n; ++a)
+      drop[a] = !canopyCell[a] && !core[a] &&
+                anyNeighbour(a, [&](std::size_t b) { return bool(canopyCell[b]); }) &&
+                !anyNeighbour(a, [&](std::size_t b) { return bool(core[b]); });
+    // Canopy cells bordering a counted gap: the share of the gap in them.
+    double interiorLow = 0, interiorAll = 0;
+    for (std::size_t a = 0; a < n; ++a) {
+      int canopyNeighbours = 0;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) {
+          const std::size_t b = neighbour(a, dx, dy);
+          canopyNeighbours += (dx || dy) && b < n && canopyCell[b];
+        }
+      if (canopyCell[a] && canopyNeighbours == 8) interiorLow += lowN[a], interiorAll += allN[a];
     }
+    const double pass = interiorAll > 0 ? interiorLow / interiorAll : 0.0;
+    if (pass < 1)
+      for (std::size_t a = 0; a < n; ++a)
+        if (canopyCell[a] && lowN[a] > 0 &&
+            anyNeighbour(a, [&](std::size_t b) { return !canopyCell[b] && !drop[b]; }))
+          gapShare[a] = std::clamp((lowN[a] / allN[a] - pass) / (1 - pass), 0.0, 1.0);
+    // Compaction after every flag is set (the neighbour look-ups need every key).
+    std::size_t keep = 0;
+    for (std::size_t a = 0; a < n; ++a)
+      if (!drop[a]) {
+        keys[keep] = keys[a], top[keep] = top[a], gapShare[keep] = gapShare[a];
+        lowMean[keep++] = lowMean[a];
+      }
+    keys.resize(keep), top.resize(keep), gapShare.resize(keep), lowMean.resize(keep);
     if (top.empty()) return out;
     double mean = 0, ss = 0;
-    for (double v : top) mean += v;
-    mean /= double(top.size());
-    for (double v : top) ss += (v - mean) * (v - mean);
-    const double variance = ss / double(top.size());
+    for (std::size_t a = 0; a < keep; ++a)
+      mean += (1 - gapShare[a]) * top[a] + gapShare[a] * lowMean[a];
+    mean /= double(keep);
+    for (std::size_t a = 0; a < keep; ++a)
+      ss += (1 - gapShare[a]) * (top[a] - mean) * (top[a] - mean) +
+            gapShare[a] * (lowMean[a] - mean) * (lowMean[a] - mean);
+    const double variance = ss / double(keep);
     auto semivariance = [&](std::uint64_t lag) {
       double sum = 0, count = 0;
       for (std::size_t a = 0; a < keys.size(); ++a)
@@ -412,8 +461,8 @@ CanopySurface canopySurface(const std::vector<double>& fx, const std::vector<dou
       out.height = percentileInPlace(top, options.canopyPercentile);
     }
   }
-  out.sigmaRaw = std::sqrt(sumVariance / 4);
-  out.sigma = std::sqrt(std::max(0.0, (sumVariance - sumNoise) / 4));
+  out.sigmaRaw = std::sqrt(sumVariance / (kShifts * kShifts));
+  out.sigma = std::sqrt(std::max(0.0, (sumVariance - sumNoise) / (kShifts * kShifts)));
   return out;
 }
 

@@ -483,8 +483,8 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
   EXPECT_TRUE(forest.vegetated);
   // Canopy height: the 95th percentile (linear interpolation) of the canopy-surface cells: the
   // highest first return per 1 m cell (cells from the region's first point, at 0.3, 0.3), less
-  // the low cells beside a canopy cell that are not part of a 2 x 2 block of low cells (pulses
-  // through a crown's edge).
+  // the low cells beside a canopy cell that are neither in nor next to a 2 x 2 block of low
+  // cells (pulses through a crown's edge).
   std::map<std::pair<int, int>, double> top;
   for (int i = 0; i < 1000; ++i) {
     const double x = 0.3 + (i % 30) * 0.32, y = 0.3 + (i / 30) * 0.28;
@@ -505,12 +505,19 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
         const auto it = top.find({cell.first + dx, cell.second + dy});
         besideCanopy |= it != top.end() && it->second >= 2.0;
       }
-    bool inLowBlock = false;  // part of a 2 x 2 block of low cells: a gap
-    for (int cx = cell.first - 1; cx <= cell.first; ++cx)
-      for (int cy = cell.second - 1; cy <= cell.second; ++cy)
-        inLowBlock |= lowCell(cx, cy) && lowCell(cx + 1, cy) && lowCell(cx, cy + 1) &&
-                      lowCell(cx + 1, cy + 1);
-    if (h < 2.0 && besideCanopy && !inLowBlock) {
+    // A gap core: a low cell in a 2 x 2 block of low cells; a gap: a core or next to one.
+    auto core = [&](int x, int y) {
+      bool in = false;
+      for (int cx = x - 1; cx <= x; ++cx)
+        for (int cy = y - 1; cy <= y; ++cy)
+          in |= lowCell(cx, cy) && lowCell(cx + 1, cy) && lowCell(cx, cy + 1) &&
+                lowCell(cx + 1, cy + 1);
+      return in;
+    };
+    bool gap = false;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy) gap |= core(cell.first + dx, cell.second + dy);
+    if (h < 2.0 && besideCanopy && !gap) {
       ++dropped;
       continue;
     }
@@ -551,10 +558,11 @@ TEST(RoughnessPulses, MultiReturnShareAndFirstMinusLastAreExact) {
 }
 
 // A flat canopy at 10 m (every pulse with 2 returns, points every 0.25 m over 12 m x 12 m) with
-// a hole of ground points: a 1 m x 1 m hole is a pit (one cell wide under any grid shift: left
-// out, the canopy stays exactly flat); a 4 m x 4 m hole is a gap (2 x 2 blocks of low cells:
-// kept, the ground there is part of the surface; the old rule "low beside canopy is a crown
-// edge" dropped all but its inner cells).
+// a hole of ground points: a 1 m x 1 m hole is a pit (never a 2 x 2 block of low cells under
+// any grid shift: left out, the canopy stays exactly flat); a 4 m x 4 m hole is a gap (kept:
+// the ground there is part of the surface; the rule "low beside canopy is a crown edge" of
+// before dropped all but its inner cells), and the canopy cells straddling its edge count by
+// their share of ground returns.
 RoughnessResult canopyWithHole(double holeSide) {
   PointCloud c;
   double t = 1000.0;
@@ -585,18 +593,22 @@ TEST(RoughnessCanopy, PitsLeftOutGapsCounted) {
   EXPECT_EQ(pit.stats[0].sigmaHRaw, 0.0);
   EXPECT_EQ(pit.stats[0].sigmaH, 0.0);
   EXPECT_NEAR(pit.stats[0].canopyHeight, 10.0, 1e-6);
-  // The gap: cells keyed from the first point (0.125, 0.125) on grids shifted by half a cell;
-  // a cell is low where all its points lie in the hole (4 <= x, y < 8). Unshifted: 4 x 4 low
-  // cells of 12 x 12 (every low cell in a 2 x 2 block: kept); shifted by half a cell: 3 whole
-  // low cells of 13 along that axis (the partial cells hold canopy points). sigma_raw^2 is the
-  // mean over the four grids of p (1 - p) 10^2 with p the low share.
+  // The gap: 1 m cells keyed from the first point (0.125, 0.125), on 16 grids shifted by
+  // quarter cells. Along an axis the hole's 16 points fill 4 whole cells (unshifted, 12 cells
+  // in all) or 3 whole cells and two partial ones holding 4 hole points between them (shifted,
+  // 13 cells). The hole's cells are gap cells (height 0); a partial cell is a canopy cell (top
+  // 10 m) beside them that counts with the share of its returns in the hole (no pass-through in
+  // the crown here: p = 0). Per grid the ground share is then exactly 16 cells' worth of the
+  // Nx x Ny cells, and sigma_raw^2 is the mean over the grids of 100 p (1 - p).
   const RoughnessResult gap = canopyWithHole(4.0);
-  auto var = [](double low, double cells) { return low / cells * (1 - low / cells) * 100.0; };
-  // Shifts (0,0), (0.5,0), (0,0.5), (0.5,0.5): 4x4 of 12x12, 4x3 of 12x13 (twice), 3x3 of 13x13.
+  auto var = [](double nx, double ny) {
+    const double p = 16.0 / (nx * ny);
+    return 100.0 * p * (1 - p);
+  };
   const double expected =
-      std::sqrt((var(16, 144) + 2 * var(12, 156) + var(9, 169)) / 4);
+      std::sqrt((var(12, 12) + 3 * var(12, 13) + 3 * var(13, 12) + 9 * var(13, 13)) / 16);
   EXPECT_NEAR(gap.stats[0].sigmaHRaw, expected, 1e-9);
-  EXPECT_GT(gap.stats[0].sigmaH, 2.0);  // the old rule: the hole's 2 x 2 inner cells only
+  EXPECT_GT(gap.stats[0].sigmaH, 2.0);  // the old rule: the hole's inner cells only, ~1.6 m
 }
 
 TEST(RoughnessPulses, FileOrderDoesNotMatter) {

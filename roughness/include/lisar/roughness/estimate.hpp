@@ -38,15 +38,20 @@
 // Vegetated regions: the visible surface is the canopy, and first returns reach into and through
 // the crowns; sigma_h there is that of the canopy surface (sigma source "canopy_surface"; only
 // with surface = First): the highest first return per canopy cell (canopyCellM, 0: the size that
-// holds about 5 first returns, 0.7 m at 10 pulses/m^2); a cell lower than canopyMinHeightM next
-// to a canopy cell and not part of a 2 x 2 block of low cells is left out (a pit or crown edge:
-// pulses through a crown's thin edge; one cell wide), low cells in such a block or amid low
-// cells are gaps and count (a morphological opening of the low mask); the standard deviation of the cell heights about their mean (no plane:
-// heights are above the ground already) less, in quadrature, the variogram nugget 2 g(1) - g(2)
-// (g: semivariance at 1 and 2 cells; the cell-to-cell noise of how deep the first return lies
-// in a porous crown), averaged over four grids shifted by half a cell. The canopy height is the
-// canopyPercentile-th percentile of the cell heights. This matches the synth's truth: the RMS
-// of the top surface (crowns solid) above the terrain over the region's cells.
+// holds about 5 first returns at the density of the region's interior 1 m cells, 0.7 m at 10
+// pulses/m^2). Low cells (below canopyMinHeightM): gaps are at least two cells across -- low
+// cells in or next to a 2 x 2 block of low cells count (a morphological opening of the low mask
+// with one reconstruction step), as do low cells with no canopy beside them; any other low cell
+// next to a canopy cell is a pit or crown edge (pulses through a crown's thin edge) and is left
+// out. A canopy cell bordering a counted gap counts as the mixture of its top and its low
+// returns, by its share of low returns beyond the crowns' pass-through share (that of the
+// interior canopy cells). sigma: the standard deviation of these cell heights about their mean
+// (no plane: heights are above the ground already) less, in quadrature, the variogram nugget
+// 2 g(1) - g(2) (g: semivariance of the cell tops at 1 and 2 cells; the cell-to-cell noise of
+// how deep the first return lies in a porous crown), averaged over 16 grids shifted by quarter
+// cells. The canopy height is the canopyPercentile-th percentile of the cell tops. This
+// matches the synth's truth: the RMS of the top surface (crowns solid) above the terrain over
+// the region's cells, gaps included.
 // With rangeNoiseM > 0 the known LiDAR noise is removed in quadrature from the point-based
 // sigma_h: sigma_h = sqrt(max(0, raw^2 - noise^2)) (raw values are kept too).
 //
