@@ -130,6 +130,10 @@ struct Accumulators {
   // Sub-pixel positions (psf_position "subpixel" only): per cell, the double bounce's sums of
   // power x offset (the single bounce's are in the image's own offset layers).
   std::vector<float> doubleAzimuth, doubleRange;
+  // Shadow from range gaps (shadow_method "gaps"): per view column, the previous visible
+  // sample's range and footprint width (pixels from the grid's edge; NaN: none, or an empty
+  // sample since) and the largest footprint end so far.
+  std::vector<double> gapX, gapW, gapHi;
 };
 
 class GlSarRenderer final : public SarRenderer {
@@ -292,6 +296,7 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
       std::min(1.0, sensor.materials[static_cast<std::size_t>(sensor.groundMaterial)].s);
   const double sampleArea = view.dx * view.dy / cellArea;
   const double s = g.rangeScale;
+  const bool peelShadow = sensor.shadow && sensor.shadowMethod == "peel";  // front lists needed
 
   scene.power.assign(nf, 0.f);
   scene.dominant.assign(nf, 0.f);
@@ -404,7 +409,7 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
     scene.visibleIdx.insert(scene.visibleIdx.end(), tri, tri + 3);
     scene.visibleFace.push_back(static_cast<std::uint32_t>(fi));
     scene.projectedArea.push_back(seenArea[fi]);
-    if (kind[fi] & kFacing) {
+    if ((kind[fi] & kFacing) && peelShadow) {
       scene.frontIdx.insert(scene.frontIdx.end(), tri, tri + 3);
       scene.frontFace.push_back(static_cast<std::uint32_t>(fi));
       scene.frontVisible.push_back(static_cast<std::uint32_t>(scene.visibleFace.size() - 1));
@@ -557,6 +562,12 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   image.grid = grid;
   const std::size_t cells = grid.cells();
   const bool subpixel = sensor.psf && sensor.psfPosition == "subpixel";
+  const bool peelShadow = sensor.shadow && sensor.shadowMethod == "peel";
+  const bool gapShadow = sensor.shadow && !peelShadow;
+  if (gapShadow) {
+    const double none = std::numeric_limits<double>::quiet_NaN();
+    for (auto* v : {&acc_.gapX, &acc_.gapW, &acc_.gapHi}) v->assign(std::size_t(view.cols), none);
+  }
   // Point-like triangles (narrower in azimuth than one sample): their azimuth, in grid rows from
   // the grid's edge, is their centroid's; NaN for the others (their samples' azimuth lines).
   std::vector<float> pointAzimuth;
@@ -809,13 +820,16 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     const float* visibleDepths = acc_.depths[0].data();
     const bool local = scene.local();
     std::vector<double>& outsideRows = acc_.rowOutside[kind];
-    // Blocks of whole grid rows, about 16 view columns wide (one cache line of ids): the
+    // Blocks of whole grid rows, about 64 view columns wide (four cache lines of ids): the
     // samples of a block, taken elevation row by elevation row, write into a few grid rows at
     // a time (a row-major sweep of the whole tile wrote one grid row per sample, a new cache
     // line and page each time). Within a grid row the order of the sums is that of the full
     // sweep (j, then i), so the bits do not change.
-    const long long blockRows = std::max(1, 16 / k);
-    long long rowOf[64];  // block width <= max(16, k) <= 64 columns
+    // (64 columns and a software prefetch 8 elevation rows ahead: -20 % scatter CPU against 16
+    // columns without prefetch, measured on bench_render --quick.)
+    constexpr int kBlockCols = 64, kPrefetch = 8;
+    const long long blockRows = std::max(1, kBlockCols / k);
+    long long rowOf[64];  // block width <= max(64, k) = 64 columns (k <= 64)
     for (std::size_t b0 = iBegin; b0 < iEnd;) {
       const long long firstRow = (tx + static_cast<long long>(b0)) / k;
       const std::size_t b1 =
@@ -823,10 +837,19 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       for (std::size_t i = b0; i < b1; ++i) rowOf[i - b0] = (tx + static_cast<long long>(i)) / k;
       for (int j = 0; j < th; ++j) {
         const double y = y0 + (j + 0.5) * view.dy;
+        if (j + kPrefetch < th) {
+          for (std::size_t i = b0; i < b1; i += 16) {
+            __builtin_prefetch(ids + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
+            __builtin_prefetch(depths + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
+          }
+        }
         for (std::size_t i = b0; i < b1; ++i) {
           const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
           const std::uint32_t id = ids[at];
-          if (!id) continue;
+          if (!id) {
+            if (kind == 0 && gapShadow) acc_.gapX[std::size_t(tx) + i] = NAN;  // no surface
+            continue;
+          }
           const long long row = rowOf[i - b0];
           if (row >= rows) continue;
           const std::size_t rowBase = std::size_t(row) * cols;
@@ -857,6 +880,34 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                   }
                 },
                 power, outside);
+            if (gapShadow) {
+              // A range hole: this sample's footprint begins beyond every earlier one of its
+              // azimuth line, by a step from the previous visible sample larger than either
+              // footprint (the range a continuous surface spans between the two rays): the
+              // surface between maps to the hole but is hidden, the radar shadow.
+              const std::size_t column = std::size_t(tx) + i;
+              // The footprint as spread() takes it (a point when narrower than 1e-6 or wider
+              // than 64 pixels), so that holes are exactly the ranges without visible coverage.
+              const double x = (s * d - view.rangeEdgeRel) / dr, rawW = scene.rangeWidth[face];
+              const double w = !(rawW > 1e-6) || rawW > 64 ? 0.0 : rawW;
+              const double lo = x - 0.5 * w, hi = x + 0.5 * w;
+              const double prevX = acc_.gapX[column];
+              if (!std::isnan(prevX)) {
+                const double maxHi = acc_.gapHi[column];
+                if (lo > maxHi && x - prevX > std::max(w, acc_.gapW[column]) * (1 + 1e-3) + 1e-4) {
+                  const double first = std::max(0.0, std::floor(maxHi));
+                  const double last = std::min(double(cols) - 1, std::ceil(lo) - 1);
+                  for (double c = first; c <= last; ++c)
+                    if (std::min(lo, c + 1) - std::max(maxHi, c) > 0)
+                      acc_.occluded[rowBase + std::size_t(c)] = 1;
+                }
+                acc_.gapHi[column] = std::max(maxHi, hi);
+              } else {
+                acc_.gapHi[column] = hi;
+              }
+              acc_.gapX[column] = x;
+              acc_.gapW[column] = w;
+            }
             if (centre == kOutside) continue;
             image.incidence[rowBase + centre] += scene.incidenceDeg[face];
             image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
@@ -1079,7 +1130,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     std::optional<detail::Background> cullJob;
     if (mirror) cullJob.emplace(threads > 1, cullMirrored);
     std::optional<detail::Background> peelJob;
-    if (sensor.shadow && !scene.frontFace.empty()) {
+    if (peelShadow && !scene.frontFace.empty()) {
       // The shadow pass draws only the front faces hidden somewhere: a face visible at all its
       // samples is discarded by the peel test at each of them (same geometry, same depths), so
       // dropping it changes nothing. Visible samples per face come from the visible pass.

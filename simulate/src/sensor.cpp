@@ -101,6 +101,7 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
                      "psf_half_width",
                      "psf_window",
                      "psf_position",
+                     "shadow_method",
                      "comment"},
                     context);
   SensorConfig s;
@@ -224,6 +225,12 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
           concat(context, ": key 'psf_window': '", text, "' is not \"none\" or \"hamming\""));
     s.psfWindow = text;
   }
+  if (readOptional(j, "shadow_method", text, context)) {
+    if (text != "gaps" && text != "peel")
+      throw Error(
+          concat(context, ": key 'shadow_method': '", text, "' is not \"gaps\" or \"peel\""));
+    s.shadowMethod = text;
+  }
   if (readOptional(j, "psf_position", text, context)) {
     if (text != "subpixel" && text != "pixel")
       throw Error(
@@ -258,6 +265,7 @@ nlohmann::json SensorConfig::toJson() const {
   j["speckle"] = speckle;
   j["psf"] = psf;
   j["shadow"] = shadow;
+  j["shadow_method"] = shadowMethod;
   j["materials"] = nlohmann::json::array();
   for (const auto& m : materials)
     j["materials"].push_back(

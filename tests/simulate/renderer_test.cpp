@@ -506,6 +506,7 @@ TEST(Renderer, CulledPassesGiveTheSameImage) {
       addBox(scene.mesh, 150 + 22 * i + 3 * j, 5 + 24 * j, 165 + 22 * i + 3 * j, 22 + 24 * j,
              8 + 5 * ((i * 7 + j * 3) % 5), (i + j) % 2);
   scene.sensor.headingDeg = 7;
+  scene.sensor.shadowMethod = "peel";  // the shadow pass's cull
   RenderStats culledStats, fullStats;
   GlRendererOptions options;
   options.cull = false;
@@ -750,6 +751,75 @@ TEST(Renderer, PointScattererAtAPixelCentreGetsTheWholePixelResponse) {
   EXPECT_LT(worst, 1e-4 * 18.0);
   EXPECT_NEAR(whole.intensity[10 * cols + 10], 18.0 * std::pow(psfWeights(1.5, 8, false)[8], 2),
               1e-4);
+}
+
+// The shadow from range gaps of the visible pass (the default) against the peel pass (the
+// nearest front-facing surface behind the visible one) on the box building of the closed-form
+// test (h = 20 m on a plane that runs under it): the same layer, cell for cell, at k = 1, 2, 4,
+// right and left looking, heading 0 and 7 degrees.
+TEST(Renderer, GapShadowEqualsThePeelPassOnTheBox) {
+  for (int k : {1, 2, 4})
+    for (LookSide look : {LookSide::Right, LookSide::Left})
+      for (double heading : {0.0, 7.0}) {
+        BoxScene scene;
+        scene.sensor.oversampling = k;
+        scene.sensor.look = look;
+        scene.sensor.headingDeg = heading;
+        RenderStats gapStats, peelStats;
+        const SarImage gaps = renderer().render(scene.mesh, scene.sensor, &gapStats);
+        scene.sensor.shadowMethod = "peel";
+        const SarImage peel = renderer().render(scene.mesh, scene.sensor, &peelStats);
+        EXPECT_EQ(gapStats.shadowTriangles, 0u);
+        EXPECT_GT(peelStats.shadowTriangles, 0u);
+        ASSERT_EQ(gaps.shadow.size(), peel.shadow.size());
+        // Cells differ only by float rounding of the visible coverage (under the roof, where
+        // the peel pass finds the ground beneath and 1 - coverage is a few 1e-6).
+        double worst = 0, sum = 0;
+        std::size_t masks = 0;
+        for (std::size_t i = 0; i < gaps.shadow.size(); ++i) {
+          worst = std::max(worst, double(std::abs(gaps.shadow[i] - peel.shadow[i])));
+          masks += (gaps.shadow[i] > 1e-4f) != (peel.shadow[i] > 1e-4f);
+          sum += peel.shadow[i];
+        }
+        EXPECT_LE(worst, 2e-5) << k << " " << int(look) << " " << heading;
+        EXPECT_EQ(masks, 0u) << k << " " << int(look) << " " << heading;
+        EXPECT_GT(sum, 1400);  // about 50 lines of h / cos(theta) = 24.4 px
+        for (auto layer : {&SarImage::intensity, &SarImage::layover, &SarImage::count}) {
+          const auto &a = gaps.*layer, &b = peel.*layer;
+          EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0);
+        }
+      }
+}
+
+// A building standing in a hole of the ground mesh (as a DSM surface: no ground under the roof):
+// the radar shadow still runs from the roof's far edge, h / cos(theta) in slant range. The range
+// gaps find it; the peel pass finds only the hidden ground behind the far wall's foot
+// (h sin^2(theta) / cos(theta)): the far wall's own band faces away from the sensor.
+TEST(Renderer, GapShadowNeedsNoGroundUnderTheBuilding) {
+  BoxScene scene;
+  scene.mesh = TriangleMesh{};
+  addRectangle(scene.mesh, 0, 0, 100, 100, 0, 0);
+  addRectangle(scene.mesh, 140, 0, 300, 100, 0, 0);
+  addRectangle(scene.mesh, 100, 0, 140, 20, 0, 0);
+  addRectangle(scene.mesh, 100, 80, 140, 100, 0, 0);
+  addBox(scene.mesh, 100, 20, 140, 80, scene.h, 1);
+  scene.sensor.oversampling = 2;
+  const SarImage gaps = renderer().render(scene.mesh, scene.sensor);
+  scene.sensor.shadowMethod = "peel";
+  const SarImage peel = renderer().render(scene.mesh, scene.sensor);
+  const double st = std::sin(scene.theta), ct = std::cos(scene.theta);
+  const int cols = gaps.grid.cols;
+  int checked = 0;
+  for (int r = 0; r < gaps.grid.rows; ++r) {
+    const double azimuth = gaps.grid.azimuth0M + r * gaps.grid.azimuthSpacingM;
+    if (azimuth < 25 || azimuth > 75) continue;
+    ++checked;
+    const float* g = &gaps.shadow[std::size_t(r) * cols];
+    const float* p = &peel.shadow[std::size_t(r) * cols];
+    EXPECT_NEAR(std::accumulate(g, g + cols, 0.0), scene.h / ct, 0.5) << "row " << r;
+    EXPECT_NEAR(std::accumulate(p, p + cols, 0.0), scene.h * st * st / ct, 0.5) << "row " << r;
+  }
+  EXPECT_EQ(checked, 50);
 }
 
 }  // namespace

@@ -43,6 +43,11 @@ struct SensorConfig {
   bool speckle = true;       // speckle
   bool psf = false;          // psf: sinc impulse response around strong pixels
   bool shadow = true;        // shadow: the shadow layer (false skips its pass: layer all 0)
+  // shadow_method: "gaps" finds the radar shadow on the CPU from the visible pass alone (range
+  // intervals of an azimuth line that no visible sample covers, between two visible samples
+  // whose range step no continuous surface can make); "peel" draws a second GL pass (the nearest
+  // front-facing surface behind the visible one marks its range as occluded).
+  std::string shadowMethod = "gaps";
   std::vector<SarMaterial> materials{SarMaterial{}};  // materials (face property `material`)
   // Extra keys (documented in docs/notes/issue-7.md):
   std::optional<double> groundHeightM;  // ground_height_m: mirror plane (default: lowest vertex)
