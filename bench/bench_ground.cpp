@@ -2,7 +2,8 @@
 //
 //   bench_ground [--points N] [--runs R] [--pmf-points M] [--las FILE]... [--no-city] [--no-pmf]
 //                [--smrf-threshold T] [--smrf-slope S] [--smrf-window W] [--smrf-mean-passes P]
-//                [--smrf-square] [--threads T] [--no-stream] [--write-tiled N PATH]
+//                [--smrf-square] [--threads T] [--no-stream] [--write-tiled N PATH] [--seed S]
+//                [--dtm-variant mean|lowest|adaptive[:T[:R[:S]]]]... [--trim T|lowest]...
 //
 // Every timing is given as wall seconds and process CPU seconds (user + system), with the load
 // average before and after (the machine may be shared). --threads T: SMRF / normalize threads
@@ -49,6 +50,59 @@ int gThreads = 0;
 std::pair<std::size_t, std::string> gTiled;  // --write-tiled
 bool gStream = true;
 std::vector<double> gTrims;  // --trim T (repeatable): second-pass experiments
+std::uint64_t gSeed = 1;     // --seed: the synthetic city's seed
+// --dtm-variant mean|lowest|adaptive[:T[:R]] (repeatable): DTM cell-value variants on the same
+// SMRF ground (Type I/II are SMRF's); "adaptive:T:R:S": residual RMS threshold T m, radius R
+// cells, rejected share S (1 = off).
+std::vector<std::pair<std::string, lisar::DtmOptions>> gVariants;
+
+lisar::DtmOptions parseVariant(const std::string& v) {
+  lisar::DtmOptions o;
+  if (v == "mean") o.cellValue = lisar::DtmCellValue::Mean;
+  else if (v == "lowest") o.cellValue = lisar::DtmCellValue::Lowest;
+  else if (v.rfind("adaptive", 0) == 0) {
+    o.cellValue = lisar::DtmCellValue::Adaptive;
+    const auto a = v.find(':');
+    if (a != std::string::npos) {
+      o.roughCover = std::stod(v.substr(a + 1));
+      const auto b = v.find(':', a + 1);
+      if (b != std::string::npos) o.roughRadius = std::stoi(v.substr(b + 1));
+      const auto c = b == std::string::npos ? b : v.find(':', b + 1);
+      if (c != std::string::npos) o.coverShare = std::stod(v.substr(c + 1));
+    }
+  } else {
+    std::fprintf(stderr, "bench_ground: bad --dtm-variant %s\n", v.c_str());
+    std::exit(2);
+  }
+  return o;
+}
+
+// Share (%) of the points with !ref[i] and a height above ground < -0.2 m over `dtm`.
+double negativeShare(const lisar::PointCloud& cloud, const lisar::RasterF& dtm,
+                     const std::vector<std::uint8_t>& ref, int threads) {
+  lisar::PointCloud c2;
+  c2.x = cloud.x, c2.y = cloud.y, c2.z = cloud.z, c2.crs = cloud.crs;
+  lisar::NormalizeOptions no;
+  no.threads = threads;
+  lisar::normalizeHeights(c2, dtm, no);
+  const auto& h = c2.findExtra("HeightAboveGround")->values;
+  std::size_t nonGround = 0, negative = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (!ref[i] && h[i] != lisar::kHeightAboveGroundNodata) {
+      ++nonGround;
+      negative += h[i] < -0.2;
+    }
+  return 100.0 * negative / std::max<std::size_t>(nonGround, 1);
+}
+
+std::string variantName(const lisar::DtmOptions& o) {
+  char b[64];
+  if (o.cellValue == lisar::DtmCellValue::Mean) return "mean";
+  if (o.cellValue == lisar::DtmCellValue::Lowest) return "lowest";
+  std::snprintf(b, sizeof b, "adaptive %.2f m or %.2f share, %dx%d", o.roughCover, o.coverShare,
+                2 * o.roughRadius + 1, 2 * o.roughRadius + 1);
+  return b;
+}
 
 
 
@@ -198,10 +252,13 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
   const double extent = std::clamp(std::round(std::sqrt(double(points) / 11.0)), 100.0, 3000.0);
   lisar::SynthOptions so;
   so.extent = extent;
+  so.seed = gSeed;
   const lisar::SyntheticCity city = lisar::generateCity(so);
   const char* tmp = std::getenv("TMPDIR");
   const std::filesystem::path cache = std::filesystem::path(tmp ? tmp : "/tmp") /
-                                      ("lisar_bench_city_" + std::to_string(int(extent)) + ".las");
+                                      ("lisar_bench_city_" + std::to_string(int(extent)) +
+                                       (gSeed == 1 ? "" : "_seed" + std::to_string(gSeed)) +
+                                       ".las");
   if (!std::filesystem::exists(cache)) {
     std::printf("scanning the synthetic city (%g m) into %s ...\n", extent, cache.c_str());
     lisar::writeLas(cache, lisar::scanCityToCloud(city));
@@ -317,10 +374,58 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
   };
   std::size_t missing = 0;
   const auto errors = rmseByLandUse(dtm, &missing);
-  std::printf("\nDTM (smrf ground, 1 m, cell mean, TIN-filled) RMSE vs truth; %zu cells nodata\n\n"
+  std::printf("\nDTM (smrf ground, 1 m, default cell value, TIN-filled) RMSE vs truth; %zu cells nodata\n\n"
               "| land use | RMSE m | cells |\n| --- | --- | --- |\n", missing);
   for (const auto& [kind, e] : errors)
     std::printf("| %s | %.3f | %zu |\n", kind.c_str(), std::sqrt(e.first / e.second), e.second);
+  auto rmOf = [&](const lisar::RasterF& d, const char* k) {
+    const auto e2 = rmseByLandUse(d, nullptr);
+    const auto it = e2.find(k);
+    return it == e2.end() ? NAN : std::sqrt(it->second.first / it->second.second);
+  };
+  // DTM cell-value variants on SMRF's ground, and the default chain (`lisar ground` auto: the
+  // file's class 2, then the default DTM).
+  {
+    std::printf("\n| DTM cell value (smrf ground) | cells lowest | RMSE open | RMSE buildings | "
+                "RMSE low veg | HAG < -0.2, truth non-ground | HAG < -0.2, smrf non-ground | "
+                "dtm wall s | dtm CPU s |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    auto variants = gVariants;
+    if (variants.empty()) variants.push_back({"default", lisar::DtmOptions{}});
+    for (const auto& [name, dopt] : variants) {
+      lisar::DtmStats st;
+      const auto a = Clock::now();
+      const double ca = cpuSeconds();
+      const lisar::RasterF d2 = lisar::buildDtm(cloud, dopt, &ground, &st);
+      const double wall = seconds(a, Clock::now()), cpu = cpuSeconds() - ca;
+      std::printf("| %s | %zu of %zu | %.3f | %.3f | %.3f | %.3f%% | %.3f%% | %.3f | %.3f |\n",
+                  variantName(dopt).c_str(), st.cellsLowest, st.cellsWithGround,
+                  rmOf(d2, "OPEN (road+ground+water)"), rmOf(d2, "building"),
+                  rmOf(d2, "low_vegetation"), negativeShare(cloud, d2, ref, gThreads),
+                  negativeShare(cloud, d2, ground, gThreads), wall, cpu);
+    }
+    // Default chain: auto = the file's class 2 (the synthetic city writes lawns, soil and
+    // forest floor as 2; roads 11 and water 9 are not class 2, so TIN-filled).
+    std::vector<std::uint8_t> class2(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) class2[i] = cloud.classification[i] == 2;
+    for (const auto& [name, dopt] : variants) {
+      const lisar::RasterF d2 = lisar::buildDtm(cloud, dopt, &class2);
+      std::printf("| auto chain (file's class 2), %s | | %.3f | %.3f | %.3f | %.3f%% | "
+                  "(class-2 non-ground: %.3f%%) | | |\n",
+                  variantName(dopt).c_str(), rmOf(d2, "OPEN (road+ground+water)"),
+                  rmOf(d2, "building"), rmOf(d2, "low_vegetation"),
+                  negativeShare(cloud, d2, ref, gThreads),
+                  negativeShare(cloud, d2, class2, gThreads));
+    }
+    {
+      lisar::PointCloud c2 = cloud;
+      lisar::normalizeHeights(c2, lisar::buildDtm(cloud, {}, &class2), no);
+      printNegatives("city normalize, auto chain (DTM from the file's class 2), non-ground by "
+                     "the truth", c2, ref);
+    }
+    const lisar::GroundErrors ge = lisar::compareGround(ref, class2);
+    std::printf("auto chain ground (class 2) vs reference (2, 9, 11): Type I %.2f%%, Type II "
+                "%.2f%%, total %.2f%%\n", 100 * ge.typeI(), 100 * ge.typeII(), 100 * ge.total());
+  }
   // Experiments (--trim T..., --trim lowest): a second pass against the DTM: SMRF ground points
   // more than T m above the first DTM are dropped from the ground and the DTM is rebuilt (the
   // Type I/II columns count them as rejected); "lowest": the cell value is the lowest point.
@@ -333,6 +438,7 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
       // t = NaN: no trimming, the DTM's cell value is the lowest ground point instead.
       std::vector<std::uint8_t> g2 = ground;
       lisar::DtmOptions dopt;
+      dopt.cellValue = lisar::DtmCellValue::Mean;  // session 2's experiments: the cell mean
       if (std::isnan(t))
         dopt.cellValue = lisar::DtmCellValue::Lowest;
       else
@@ -376,6 +482,7 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
         tile.z.push_back(cloud.z[i]);
         tile.returnNumber.push_back(cloud.returnNumber[i]);
         tile.numberOfReturns.push_back(cloud.numberOfReturns[i]);
+        tile.classification.push_back(cloud.classification[i]);
       }
     for (double shift : {0.0, 0.37}) {
     // shift: SMRF runs on the tile moved by `shift` m in x and y (its grid then lies off the
@@ -445,6 +552,23 @@ void lasBench(const std::string& path, bool withPmf) {
     if (method == lisar::GroundMethod::Smrf) smrf = g;
   }
   printNegatives((scene + " normalize (DTM from its class 2)").c_str(), copy, ref);
+  {
+    auto variants = gVariants;
+    if (variants.empty()) variants.push_back({"default", lisar::DtmOptions{}});
+    std::printf("\n| %s: DTM cell value | DTM from | cells lowest | HAG < -0.2, class non-ground | "
+                "HAG < -0.2, smrf non-ground |\n| --- | --- | --- | --- | --- |\n", scene.c_str());
+    for (const auto& [name, dopt] : variants)
+      for (int from = 0; from < 2; ++from) {
+        if (from == 1 && smrf.empty()) continue;
+        lisar::DtmStats st;
+        const lisar::RasterF d2 = lisar::buildDtm(cloud, dopt, from ? &smrf : &ref, &st);
+        std::printf("| %s | %s | %zu of %zu | %.3f%% | %s |\n", variantName(dopt).c_str(),
+                    from ? "smrf" : "its class 2 (auto chain)", st.cellsLowest,
+                    st.cellsWithGround, negativeShare(cloud, d2, ref, 0),
+                    from ? (std::to_string(negativeShare(cloud, d2, smrf, 0)) + "%").c_str()
+                         : "");
+      }
+  }
   lisar::normalizeHeights(cloud, lisar::buildDtm(cloud, {}, &smrf));
   printNegatives((scene + " normalize (DTM from smrf), non-ground by class").c_str(), cloud, ref);
   printNegatives((scene + " normalize (DTM from smrf), non-ground by smrf").c_str(), cloud, smrf);
@@ -481,6 +605,11 @@ int main(int argc, char** argv) {
     else if (a == "--smrf-square") gSmrf.squareWindows = true;
     else if (a == "--threads") gThreads = std::stoi(next());
     else if (a == "--no-stream") gStream = false;
+    else if (a == "--seed") gSeed = std::stoull(next());
+    else if (a == "--dtm-variant") {
+      const std::string v = next();
+      gVariants.push_back({v, parseVariant(v)});
+    }
     else if (a == "--trim") {
       const std::string v = next();
       gTrims.push_back(v == "lowest" ? NAN : std::stod(v));

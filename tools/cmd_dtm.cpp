@@ -10,7 +10,7 @@
 namespace {
 
 struct Opts {
-  std::string in, out, crs, cellValue = "mean";
+  std::string in, out, crs, cellValue = "adaptive";
   bool noFill = false;
   lisar::DtmOptions dtm;
 };
@@ -21,17 +21,37 @@ lisar::tools::Action setup(CLI::App& sub) {
   sub.add_option("-o,--output", o->out, "DTM raster: .tif (GeoTIFF) or .exr (float32)")
       ->required();
   sub.add_option("--resolution", o->dtm.resolution, "Cell size in metres")->capture_default_str();
-  sub.add_option("--cell-value", o->cellValue, "mean or lowest of the ground points in a cell")
+  sub.add_option("--cell-value", o->cellValue,
+                 "adaptive, mean or lowest of the ground points in a cell. adaptive: the mean, "
+                 "but the lowest where the cell is under a vegetation cover: in the "
+                 "(2 r + 1)^2 cells around it the ground points scatter more than "
+                 "--rough-cover m RMS about their plane, or more than --cover-share of the "
+                 "last/only returns are not ground (not counting classes 7, 9, 11, 18 nor "
+                 "cells without ground)")
+      ->capture_default_str();
+  sub.add_option("--rough-cover", o->dtm.roughCover,
+                 "adaptive: residual RMS in metres above which the ground points are a cover "
+                 "(bare ground, lawns and paving stay below ~0.3 m)")
+      ->capture_default_str();
+  sub.add_option("--cover-share", o->dtm.coverShare,
+                 "adaptive: share of the last/only returns rejected as non-ground above which "
+                 "the cells are a cover (1 = off)")
+      ->capture_default_str();
+  sub.add_option("--rough-radius", o->dtm.roughRadius,
+                 "adaptive: neighbourhood radius r in cells ((2 r + 1)^2 cells)")
       ->capture_default_str();
   sub.add_flag("--no-fill", o->noFill, "Leave cells without ground empty (no TIN filling)");
   sub.add_option("--crs", o->crs, "CRS when the file has none (EPSG:n or WKT)");
   return [o] {
-    if (o->cellValue == "mean")
+    if (o->cellValue == "adaptive")
+      o->dtm.cellValue = lisar::DtmCellValue::Adaptive;
+    else if (o->cellValue == "mean")
       o->dtm.cellValue = lisar::DtmCellValue::Mean;
     else if (o->cellValue == "lowest")
       o->dtm.cellValue = lisar::DtmCellValue::Lowest;
     else
-      throw lisar::Error("dtm: --cell-value must be mean or lowest (got '" + o->cellValue + "')");
+      throw lisar::Error("dtm: --cell-value must be adaptive, mean or lowest (got '" +
+                         o->cellValue + "')");
     o->dtm.fillHoles = !o->noFill;
     lisar::ReadOptions read;
     if (!o->crs.empty()) read.crsOverride = lisar::Crs::fromUserString(o->crs);
@@ -47,6 +67,9 @@ lisar::tools::Action setup(CLI::App& sub) {
         "%zu nodata; z in %s\n",
         dtm.cols, dtm.rows, o->dtm.resolution, stats.groundPoints, stats.cellsWithGround,
         stats.cellsFilled, stats.cellsNodata, stats.verticalUnits.c_str());
+    if (o->dtm.cellValue == lisar::DtmCellValue::Adaptive)
+      std::printf("dtm: %zu of %zu cells with ground under a cover (their lowest point)\n",
+                  stats.cellsLowest, stats.cellsWithGround);
     return 0;
   };
 }

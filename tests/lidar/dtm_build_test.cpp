@@ -1,6 +1,8 @@
 // DTM rasters: exact values on planes (cells and TIN-filled holes), mean vs lowest, nodata
 // outside the hull, units, georeference, and the files written.
 #include <cmath>
+#include <string>
+#include <utility>
 
 #include "lisar/core/error.hpp"
 #include "lisar/core/raster.hpp"
@@ -68,6 +70,135 @@ TEST(Dtm, MeanOrLowestOfTheGroundPointsInACell) {
   // An explicit mask wins over the classes.
   const std::vector<std::uint8_t> mask = {0, 0, 0, 1};
   EXPECT_FLOAT_EQ(buildDtm(cloud, {}, &mask).values[0], 100.0f);
+}
+
+// Adaptive cell value. Every 1 m cell of a 30 m square holds four points at +-0.25 m about its
+// centre. West of x = 15 (a rough lawn): the plane +-0.25 m in a symmetric pattern (+, -, -, +:
+// 0.25 m RMS, not absorbed by a plane), so the mean is the plane at the centre. East (a rough
+// cover 1.2 m thick): the four points 0.6-1.8 m above the plane and a fifth return at the
+// centre, on the plane (a gap); the lowest is the plane at the centre, the mean 0.96 m above it.
+PointCloud lawnAndCover(double slopeX, double slopeY, std::uint8_t coverClass = 2) {
+  PointCloud cloud;
+  auto z = [&](double x, double y) { return 50.0 + slopeX * x + slopeY * y; };
+  const double du[4] = {-0.25, 0.25, -0.25, 0.25}, dv[4] = {-0.25, -0.25, 0.25, 0.25};
+  const double lawn[4] = {0.25, -0.25, -0.25, 0.25}, cover[4] = {0.6, 1.0, 1.4, 1.8};
+  for (int r = 0; r < 30; ++r)
+    for (int c = 0; c < 30; ++c) {
+      const double cx = c + 0.5, cy = r + 0.5;
+      const bool isCover = c >= 15;
+      for (int k = 0; k < 4; ++k) {
+        const double x = cx + du[k], y = cy + dv[k];
+        cloud.x.push_back(x), cloud.y.push_back(y);
+        cloud.z.push_back(z(x, y) + (isCover ? cover[k] : lawn[k]));
+        cloud.classification.push_back(isCover ? coverClass : 2);
+      }
+      if (isCover) {
+        cloud.x.push_back(cx), cloud.y.push_back(cy), cloud.z.push_back(z(cx, cy));
+        cloud.classification.push_back(2);
+      }
+    }
+  return cloud;
+}
+
+TEST(Dtm, AdaptiveTakesTheLowestUnderARoughCoverAndTheMeanOnARoughLawn) {
+  for (const auto& [sx, sy] : {std::pair{0.0, 0.0}, {0.2, -0.1}, {0.6, 0.3}}) {
+    SCOPED_TRACE(concat("slope ", sx, ", ", sy));
+    const PointCloud cloud = lawnAndCover(sx, sy);
+    DtmStats stats;
+    const RasterF dtm = buildDtm(cloud, {}, nullptr, &stats);  // the default is adaptive
+    DtmOptions meanOnly;
+    meanOnly.cellValue = DtmCellValue::Mean;
+    const RasterF mean = buildDtm(cloud, meanOnly);
+    for (int r = 0; r < 30; ++r)
+      for (int c = 0; c < 30; ++c) {
+        const double truth = 50.0 + sx * (c + 0.5) + sy * (30 - r - 0.5);
+        if (c >= 15) {  // cover: the lowest return, the plane; the mean lies 0.96 m up
+          ASSERT_NEAR(dtm.at(c, r), truth, 2e-4) << c << "," << r;
+          ASSERT_NEAR(mean.at(c, r), truth + 0.96, 2e-4);
+        } else if (c <= 12) {  // lawn 3+ cells from the cover: the mean (lowest is 0.25 under)
+          ASSERT_NEAR(dtm.at(c, r), truth, 2e-4) << c << "," << r;
+        } else {  // lawn within 2 cells of the cover: the neighbourhood is rough, the lowest
+          ASSERT_NEAR(dtm.at(c, r), truth - 0.25 - 0.25 * std::fabs(sx - sy), 2e-4) << c;
+        }
+      }
+    EXPECT_EQ(stats.cellsLowest, std::size_t(15 * 30 + 2 * 30));  // the cover and 2 columns
+  }
+}
+
+TEST(Dtm, AdaptiveCoverShareCountsLowLastReturnsThatAreNotGround) {
+  // The cover's four points are not ground (class 3, only returns): only the gap return is
+  // ground, so the residual test has too few points; 4 of 5 last returns rejected = a cover.
+  // The cell value is then the lowest = the only ground point: the plane either way. Put the
+  // ground return 0.1 m below and above the plane in alternate cells: lowest = mean = that
+  // point, so give each cover cell a second ground return 0.4 m up: mean 0.15 m above the
+  // lowest.
+  PointCloud cloud = lawnAndCover(0.2, -0.1, 3);
+  const std::size_t n = cloud.size();
+  for (std::size_t i = 0; i < n; ++i)
+    if (cloud.classification[i] == 2 && cloud.x[i] >= 15) {
+      cloud.x.push_back(cloud.x[i] + 0.1), cloud.y.push_back(cloud.y[i]);
+      cloud.z.push_back(cloud.z[i] + 0.02 + 0.4);
+      cloud.classification.push_back(2);
+    }
+  auto cellValue = [&](const PointCloud& c, int col, int row) {
+    return double(buildDtm(c, {}).at(col, row));
+  };
+  const double truth = 50.0 + 0.2 * 20.5 - 0.1 * (30 - 10 - 0.5);
+  EXPECT_NEAR(cellValue(cloud, 20, 10), truth, 2e-4);  // lowest (share 4/6 > 0.3)
+  // The same non-ground returns as roads (11), water (9) or noise (7) are no cover: the mean.
+  for (std::uint8_t k : {7, 9, 11}) {
+    PointCloud c = cloud;
+    for (auto& cls : c.classification)
+      if (cls == 3) cls = k;
+    EXPECT_NEAR(cellValue(c, 20, 10), truth + 0.21, 2e-4) << int(k);
+  }
+  // First returns of two (the cover's top over a ground return) are no cover candidates.
+  {
+    PointCloud c = cloud;
+    c.returnNumber.assign(c.size(), 1);
+    c.numberOfReturns.assign(c.size(), 1);
+    for (std::size_t i = 0; i < c.size(); ++i)
+      if (c.classification[i] == 3) c.numberOfReturns[i] = 2;
+    EXPECT_NEAR(cellValue(c, 20, 10), truth + 0.21, 2e-4);
+  }
+  // coverShare 1 switches the share test off.
+  DtmOptions noShare;
+  noShare.coverShare = 1.0;
+  EXPECT_NEAR(buildDtm(cloud, noShare).at(20, 10), truth + 0.21, 2e-4);
+  // Non-ground returns in cells without ground (a roof beside a lawn) do not count.
+  PointCloud roofs;
+  for (double y = 0.25; y < 20; y += 0.5)
+    for (double x = 0.25; x < 20; x += 0.5) {
+      const bool roof = x > 10;
+      roofs.x.push_back(x), roofs.y.push_back(y);
+      roofs.z.push_back(roof ? 60.0 : 50.0 + (std::fmod(x + y, 1.0) < 0.5 ? 0.1 : -0.1));
+      roofs.classification.push_back(roof ? 6 : 2);
+    }
+  DtmStats st;
+  buildDtm(roofs, {}, nullptr, &st);
+  EXPECT_EQ(st.cellsLowest, 0u);
+}
+
+std::string errorOf(const PointCloud& cloud, const DtmOptions& o) {
+  try {
+    buildDtm(cloud, o);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(Dtm, AdaptiveOptionsAreChecked) {
+  const PointCloud cloud = lawnAndCover(0, 0);
+  DtmOptions o;
+  o.roughCover = 0;
+  EXPECT_EQ(errorOf(cloud, o), "dtm: rough-cover threshold must be > 0 m (got 0)");
+  o = {};
+  o.coverShare = 1.5;
+  EXPECT_EQ(errorOf(cloud, o), "dtm: cover share must be in (0, 1] (got 1.5)");
+  o = {};
+  o.roughRadius = -1;
+  EXPECT_EQ(errorOf(cloud, o), "dtm: rough-cover radius must be 0..50 cells (got -1)");
 }
 
 TEST(Dtm, NodataOutsideTheConvexHullOfTheGround) {

@@ -155,7 +155,7 @@ TEST(GroundStream, ClassesDtmAndHeightsEqualTheInMemoryResults) {
   go.method = GroundMethod::Smrf;
   classifyGroundLasFile(dir / "in.las", dir / "ground.las", go, {}, false, chunk);
   PointCloud ground = readPointCloud(dir / "ground.las");
-  for (DtmCellValue value : {DtmCellValue::Mean, DtmCellValue::Lowest}) {
+  for (DtmCellValue value : {DtmCellValue::Mean, DtmCellValue::Lowest, DtmCellValue::Adaptive}) {
     DtmOptions dopt;
     dopt.cellValue = value;
     DtmStats a, b;
@@ -167,6 +167,10 @@ TEST(GroundStream, ClassesDtmAndHeightsEqualTheInMemoryResults) {
     for (int k = 0; k < 6; ++k) EXPECT_EQ(memoryDtm.transform.t[k], streamedDtm.transform.t[k]);
     EXPECT_EQ(a.cellsWithGround, b.cellsWithGround);
     EXPECT_EQ(a.cellsFilled, b.cellsFilled);
+    EXPECT_EQ(a.cellsLowest, b.cellsLowest);
+    if (value == DtmCellValue::Adaptive) {
+      EXPECT_GT(a.cellsLowest, 0u);  // the rule is exercised
+    }
     EXPECT_EQ(b.verticalUnits, "metre");
   }
   RasterF dtm = buildDtm(ground, {});

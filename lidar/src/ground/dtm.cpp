@@ -2,9 +2,11 @@
 #include "lisar/lidar/dtm.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <optional>
 
+#include "../parallel_rows.hpp"
 #include "lisar/core/error.hpp"
 
 namespace lisar {
@@ -14,6 +16,16 @@ namespace {
 void checkResolution(const DtmOptions& options) {
   if (!(options.resolution > 0) || !std::isfinite(options.resolution))
     throw Error(concat("dtm: resolution must be > 0 (got ", options.resolution, ")"));
+  if (options.cellValue == DtmCellValue::Adaptive) {
+    if (!(options.roughCover > 0) || !std::isfinite(options.roughCover))
+      throw Error(
+          concat("dtm: rough-cover threshold must be > 0 m (got ", options.roughCover, ")"));
+    if (!(options.coverShare > 0 && options.coverShare <= 1))
+      throw Error(concat("dtm: cover share must be in (0, 1] (got ", options.coverShare, ")"));
+    if (options.roughRadius < 0 || options.roughRadius > 50)
+      throw Error(
+          concat("dtm: rough-cover radius must be 0..50 cells (got ", options.roughRadius, ")"));
+  }
 }
 
 bool finitePoint(const PointCloud& c, std::size_t i) {
@@ -36,33 +48,65 @@ DtmGrid gridFor(double minX, double minY, double maxX, double maxY, double cell,
   const double colsD = std::floor((maxX - g.originX) / cell) + 1;
   const double rowsD = std::floor((g.top - minY) / cell) + 1;
   if (colsD * rowsD > 4e8)
-    throw Error(concat("dtm: a raster of ", colsD, " x ", rowsD, " cells at ",
-                       options.resolution, " m is too large; use a coarser --resolution"));
+    throw Error(concat("dtm: a raster of ", colsD, " x ", rowsD, " cells at ", options.resolution,
+                       " m is too large; use a coarser --resolution"));
   g.cols = int(colsD), g.rows = int(rowsD);
   return g;
 }
 
-// Per-cell sum (or lowest) and count of the ground points, chunk by chunk.
+// Per-cell sum, lowest and count of the ground points, chunk by chunk; for the adaptive cell
+// value also the moments of (X, Y, z), X and Y the point's position in cell units from the grid
+// origin (X = col + 0.5 at a cell centre, Y grows southward like the row): a box sum of these
+// over a neighbourhood gives the least-squares plane of all its points and their residual.
 class DtmAccumulator {
  public:
-  DtmAccumulator(const DtmGrid& grid, bool mean)
-      : g_(grid), mean_(mean), sum_(std::size_t(grid.cols) * grid.rows, 0.0),
-        count_(sum_.size(), 0) {}
+  // Moments per cell: x, y, z, xx, xy, yy, xz, yz, zz.
+  static constexpr int kMoments = 9;
+
+  DtmAccumulator(const DtmGrid& grid, DtmCellValue value)
+      : g_(grid),
+        value_(value),
+        sum_(std::size_t(grid.cols) * grid.rows, 0.0),
+        low_(sum_.size(), 0.0),
+        count_(sum_.size(), 0) {
+    if (value_ == DtmCellValue::Adaptive) {
+      for (auto& m : moments_) m.assign(sum_.size(), 0.0);
+      last_.assign(sum_.size(), 0);
+      rejected_.assign(sum_.size(), 0);
+    }
+  }
 
   // ground(i): whether point i is ground. Points outside the grid are clamped onto its edge
   // (they cannot be, when the grid comes from the points' bounds).
   template <class Ground>
   void add(const PointCloud& c, Ground&& ground) {
+    const bool adaptive = value_ == DtmCellValue::Adaptive;
     for (std::size_t i = 0; i < c.size(); ++i) {
-      if (!finitePoint(c, i) || !ground(i)) continue;
-      const int col = std::clamp(int((c.x[i] - g_.originX) / g_.cell), 0, g_.cols - 1);
-      const int row = std::clamp(int((g_.top - c.y[i]) / g_.cell), 0, g_.rows - 1);
+      if (!finitePoint(c, i)) continue;
+      const bool isGround = ground(i);
+      if (!isGround) {
+        if (adaptive && coverCandidate(c, i)) {
+          const std::size_t k = cellOf(c, i);
+          ++last_[k], ++rejected_[k];
+        }
+        continue;
+      }
+      const double fx = (c.x[i] - g_.originX) / g_.cell, fy = (g_.top - c.y[i]) / g_.cell;
+      const int col = std::clamp(int(fx), 0, g_.cols - 1);
+      const int row = std::clamp(int(fy), 0, g_.rows - 1);
       const std::size_t k = std::size_t(row) * g_.cols + col;
-      if (mean_)
-        sum_[k] += c.z[i];
-      else
-        sum_[k] = count_[k] ? std::min(sum_[k], c.z[i]) : c.z[i];
+      const double z = c.z[i];
+      sum_[k] += z;
+      low_[k] = count_[k] ? std::min(low_[k], z) : z;
       ++count_[k];
+      if (adaptive) {
+        last_[k] += coverCandidate(c, i);
+        const double X = std::clamp(fx, double(col), double(col) + 1);
+        const double Y = std::clamp(fy, double(row), double(row) + 1);
+        moments_[0][k] += X, moments_[1][k] += Y, moments_[2][k] += z;
+        moments_[3][k] += X * X, moments_[4][k] += X * Y, moments_[5][k] += Y * Y;
+        moments_[6][k] += X * z, moments_[7][k] += Y * z, moments_[8][k] += z * z;
+      }
     }
   }
 
@@ -75,9 +119,16 @@ class DtmAccumulator {
     DtmStats s;
     s.groundPoints = groundPoints;
     s.verticalUnits = crs.verticalUnits();
+    std::vector<std::uint8_t> rough;
+    if (value_ == DtmCellValue::Adaptive)
+      rough = roughCells(options.roughCover / crs.verticalToMetre(), options.coverShare,
+                         options.roughRadius, options.threads);
     for (std::size_t k = 0; k < dtm.values.size(); ++k)
       if (count_[k]) {
-        dtm.values[k] = float(mean_ ? sum_[k] / count_[k] : sum_[k]);
+        const bool lowest =
+            value_ == DtmCellValue::Lowest || (value_ == DtmCellValue::Adaptive && rough[k]);
+        dtm.values[k] = float(lowest ? low_[k] : sum_[k] / count_[k]);
+        s.cellsLowest += value_ == DtmCellValue::Adaptive && lowest;
         ++s.cellsWithGround;
       }
     if (options.fillHoles) s.cellsFilled = fillHolesTin(dtm);
@@ -87,10 +138,97 @@ class DtmAccumulator {
   }
 
  private:
+  // A last or only return that is not noise (7, 18) nor a bare surface of its own class (9 water,
+  // 11 road surface): the returns whose share the filter rejected measures a cover. Without
+  // return information (PCD) every point is one.
+  static bool coverCandidate(const PointCloud& c, std::size_t i) {
+    if (c.hasReturns() && c.returnNumber[i] != 0 && c.returnNumber[i] < c.numberOfReturns[i])
+      return false;
+    if (!c.hasClassification()) return true;
+    const int k = c.classification[i];
+    return k != 7 && k != 18 && k != 9 && k != 11;
+  }
+  std::size_t cellOf(const PointCloud& c, std::size_t i) const {
+    const int col = std::clamp(int((c.x[i] - g_.originX) / g_.cell), 0, g_.cols - 1);
+    const int row = std::clamp(int((g_.top - c.y[i]) / g_.cell), 0, g_.rows - 1);
+    return std::size_t(row) * g_.cols + col;
+  }
+
+  // 1 where, over the neighbourhood, the ground points' residual RMS about their least-squares
+  // plane exceeds `threshold` (native z units), or the share of the cover candidates that are
+  // not ground exceeds `share`. Box sums: along rows, then along columns (each sum
+  // over the same cells in the same order whatever the grid's extent beyond them).
+  std::vector<std::uint8_t> roughCells(double threshold, double share, int radius,
+                                       int threads) const {
+    const int cols = g_.cols, rows = g_.rows;
+    const std::size_t cells = sum_.size();
+    std::vector<std::uint8_t> rough(cells, 0);
+    auto boxSum = [&](auto&& value, std::vector<double>& out) {
+      std::vector<double> along(cells);
+      synth::parallelRows(rows, threads, [&](int r) {
+        for (int c = 0; c < cols; ++c) {
+          double t = 0;
+          for (int j = std::max(0, c - radius); j <= std::min(cols - 1, c + radius); ++j)
+            t += value(std::size_t(r) * cols + j);
+          along[std::size_t(r) * cols + c] = t;
+        }
+      });
+      out.assign(cells, 0.0);
+      synth::parallelRows(rows, threads, [&](int r) {
+        for (int c = 0; c < cols; ++c) {
+          double t = 0;
+          for (int j = std::max(0, r - radius); j <= std::min(rows - 1, r + radius); ++j)
+            t += along[std::size_t(j) * cols + c];
+          out[std::size_t(r) * cols + c] = t;
+        }
+      });
+    };
+    std::vector<double> n;
+    boxSum([&](std::size_t k) { return double(count_[k]); }, n);
+    std::vector<double> nLast, nRejected;
+    // Only cells with ground count for the share: a roof without ground beside a lawn is not
+    // a cover over it.
+    boxSum([&](std::size_t k) { return count_[k] ? double(last_[k]) : 0.0; }, nLast);
+    boxSum([&](std::size_t k) { return count_[k] ? double(rejected_[k]) : 0.0; }, nRejected);
+    std::array<std::vector<double>, kMoments> m;
+    for (int q = 0; q < kMoments; ++q) boxSum([&](std::size_t k) { return moments_[q][k]; }, m[q]);
+    synth::parallelRows(rows, threads, [&](int row) {
+      for (std::size_t k = std::size_t(row) * cols; k < std::size_t(row + 1) * cols; ++k) {
+        if (!count_[k]) continue;
+        if (nLast[k] >= double(kDtmRoughMinPoints) && nRejected[k] > share * nLast[k]) {
+          rough[k] = 1;
+          continue;
+        }
+        if (n[k] < double(kDtmRoughMinPoints)) continue;
+        const double w = 1.0 / n[k];
+        const double mx = m[0][k] * w, my = m[1][k] * w, mz = m[2][k] * w;
+        const double cxx = m[3][k] * w - mx * mx, cxy = m[4][k] * w - mx * my;
+        const double cyy = m[5][k] * w - my * my, cxz = m[6][k] * w - mx * mz;
+        const double cyz = m[7][k] * w - my * mz, czz = m[8][k] * w - mz * mz;
+        // Plane z = mz + a (X - mx) + b (Y - my); degenerate positions (all on a line): the
+        // slope along the line only.
+        double residual = czz;
+        const double det = cxx * cyy - cxy * cxy;
+        if (det > 1e-9 * std::max(1e-12, cxx * cyy)) {
+          const double a = (cxz * cyy - cyz * cxy) / det, b = (cyz * cxx - cxz * cxy) / det;
+          residual = czz - a * cxz - b * cyz;
+        } else if (cxx + cyy > 1e-12) {
+          const double cx = cxx > cyy ? cxx : cyy, cz = cxx > cyy ? cxz : cyz;
+          residual = czz - cz * cz / cx;
+        }
+        // Unbiased for the three plane parameters.
+        const double variance = std::max(0.0, residual) * n[k] / (n[k] - 3);
+        rough[k] = variance > threshold * threshold;
+      }
+    });
+    return rough;
+  }
+
   DtmGrid g_;
-  bool mean_;
-  std::vector<double> sum_;
-  std::vector<std::uint32_t> count_;
+  DtmCellValue value_;
+  std::vector<double> sum_, low_;
+  std::vector<std::uint32_t> count_, last_, rejected_;
+  std::array<std::vector<double>, kMoments> moments_;
 };
 
 [[noreturn]] void noGround() {
@@ -121,8 +259,7 @@ RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
   }
   if (groundPoints == 0) noGround();
   const double cell = options.resolution / cloud.crs.horizontalToMetre();
-  DtmAccumulator acc(gridFor(minX, minY, maxX, maxY, cell, options),
-                     options.cellValue == DtmCellValue::Mean);
+  DtmAccumulator acc(gridFor(minX, minY, maxX, maxY, cell, options), options.cellValue);
   acc.add(cloud, ground);
   return acc.finish(options, cloud.crs, groundPoints, stats);
 }
@@ -130,7 +267,7 @@ RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
 RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& options,
                         const ReadOptions& read, DtmStats* stats, std::size_t chunkPoints) {
   checkResolution(options);
-  const bool mean = options.cellValue == DtmCellValue::Mean;
+  const DtmCellValue value = options.cellValue;
   LasHeaderInfo header;
   Crs crs;
   double cell = 0;
@@ -149,12 +286,12 @@ RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& opt
           cell = options.resolution / crs.horizontalToMetre();
           // The header's bounds as the guess (checked against the true bounds at the end).
           try {
-            guess = gridFor(header.min[0], header.min[1], header.max[0], header.max[1], cell,
-                            options);
+            guess =
+                gridFor(header.min[0], header.min[1], header.max[0], header.max[1], cell, options);
           } catch (const Error&) {
             guess = DtmGrid{0, 1, cell, 1, 1};  // a bogus header: the second pass decides
           }
-          acc.emplace(*guess, mean);
+          acc.emplace(*guess, value);
         }
         for (std::size_t i = 0; i < chunk.size(); ++i) {
           if (!finitePoint(chunk, i)) continue;
@@ -170,7 +307,7 @@ RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& opt
   if (groundPoints == 0) noGround();
   const DtmGrid truth = gridFor(minX, minY, maxX, maxY, cell, options);
   if (!(truth == *guess)) {
-    acc.emplace(truth, mean);
+    acc.emplace(truth, value);
     readLasChunked(
         path, chunkPoints, [&](const PointCloud& chunk) { acc->add(chunk, isClass2(chunk)); },
         read);
@@ -181,7 +318,8 @@ RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& opt
 void writeDtm(const std::filesystem::path& path, const RasterF& dtm,
               const std::string& verticalUnits) {
   std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   if (ext == ".exr") {
     std::vector<float> data = dtm.values;
     for (float& v : data)

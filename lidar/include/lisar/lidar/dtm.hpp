@@ -4,8 +4,21 @@
 // Grid: north-up, cell size `resolution` metres (converted to the cloud's horizontal units with
 // Crs::horizontalToMetre(); autzen's feet give a 3.2808-foot cell for 1 m), aligned to multiples
 // of the cell size, covering the bounding box of ALL points (so every point can be normalized).
-// Cell value: the MEAN z of the ground points in the cell (default; averages the LiDAR noise) or
-// the LOWEST. Empty cells inside the convex hull of the cells with ground are filled by linear
+// Cell value: ADAPTIVE (default, below), the MEAN z of the ground points in the cell (averages
+// the LiDAR noise) or the LOWEST.
+//
+// Adaptive: a cell takes the MEAN of its ground points where they scatter like a ground surface,
+// and the LOWEST where they scatter like a vegetation cover (the standard lower envelope for
+// vegetated cells). The test: the residual RMS of all ground points in the (2 roughRadius + 1)^2
+// cells around the cell about their least-squares plane (so slopes and terrain curvature at the
+// neighbourhood's scale do not count) exceeds `roughCover` metres (converted with
+// Crs::verticalToMetre()). 0.30 m: a ground surface (asphalt, soil, lawn, forest floor) has at
+// most ~0.3 m RMS roughness at 1-5 m scales, while a crop or meadow accepted by the filter
+// (SMRF's elevation threshold grows with the window, so a wide raised field passes as terrain)
+// scatters more; the mean of a cover sits inside it and half its points fall below the DTM, the
+// lowest return is the best estimate of the ground under it. Fewer than kDtmRoughMinPoints points
+// in the neighbourhood: the mean. Measured in docs/notes/issue-4.md (bench_ground).
+// Empty cells inside the convex hull of the cells with ground are filled by linear
 // interpolation in a CGAL Delaunay triangulation (TIN) of the cell centres that border the holes
 // (lidar/src/ground/tin_fill.cpp); cells outside the hull stay nodata (-9999 in GeoTIFF, NaN
 // in EXR). Elevations stay in the cloud's NATIVE vertical units (as PDAL's writers.gdal does):
@@ -24,12 +37,19 @@ namespace lisar {
 
 constexpr float kDtmNodata = -9999.0f;
 
-enum class DtmCellValue { Mean, Lowest };
+enum class DtmCellValue { Mean, Lowest, Adaptive };
+
+// Neighbourhoods with fewer ground points than this keep the mean (no stable spread).
+constexpr std::size_t kDtmRoughMinPoints = 8;
 
 struct DtmOptions {
   double resolution = 1.0;  // cell size, metres
-  DtmCellValue cellValue = DtmCellValue::Mean;
-  bool fillHoles = true;    // TIN interpolation of empty cells inside the hull
+  DtmCellValue cellValue = DtmCellValue::Adaptive;
+  double roughCover = 0.30;  // adaptive: residual RMS (metres) above which a cell is a cover
+  double coverShare = 0.30;  // adaptive: share of last/only returns not ground: a cover
+  int roughRadius = 2;       // adaptive: neighbourhood of (2r + 1)^2 cells (5 x 5 m at 1 m)
+  bool fillHoles = true;     // TIN interpolation of empty cells inside the hull
+  int threads = 0;           // adaptive neighbourhood sums (0 = all cores; same result for any)
 };
 
 struct DtmStats {
@@ -37,6 +57,7 @@ struct DtmStats {
   std::size_t cellsWithGround = 0;
   std::size_t cellsFilled = 0;  // by the TIN
   std::size_t cellsNodata = 0;
+  std::size_t cellsLowest = 0;  // adaptive: cells that took the lowest point (rough cover)
   std::string verticalUnits;  // the cloud's z unit ("metre", "foot", ...)
 };
 
