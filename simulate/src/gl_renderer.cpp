@@ -763,6 +763,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   const long long rows = grid.rows;
   const std::size_t tileSamples = std::size_t(targetW) * targetH;
   for (int p = 0; p < 3; ++p) {
+    if ((p == 1 && !peelShadow) || (p == 2 && !mirror)) continue;  // passes not drawn
     if (acc_.ids[p].size() != tileSamples) {
       detail::assignFresh(acc_.ids[p], tileSamples, 0u);
       detail::assignFresh(acc_.depths[p], tileSamples, 0.f);
