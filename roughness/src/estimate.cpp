@@ -283,6 +283,39 @@ FloatBuffer firstMinusLast(const PointCloud& cloud, const FloatBuffer& hag, bool
   return diff;
 }
 
+// Points per m^2 of a region: the points per 1 m cell over the region's interior 1 m cells
+// (those whose four neighbours hold points too, so that the outline's partial cells do not
+// dilute it), or over every occupied 1 m cell when fewer than 4 are interior. `keyed` is
+// scratch space.
+double pointDensity(const std::vector<double>& xs, const std::vector<double>& ys,
+                    std::vector<std::pair<std::uint64_t, std::size_t>>& keyed) {
+  constexpr std::uint64_t kRow = std::uint64_t(1) << 32;
+  keyed.clear();
+  for (std::size_t k = 0; k < xs.size(); ++k) {
+    const auto cx = std::int64_t(std::floor(xs[k] - xs[0])) + (1 << 20);
+    const auto cy = std::int64_t(std::floor(ys[k] - ys[0])) + (1 << 20);
+    keyed.emplace_back(std::uint64_t(cx) << 32 | std::uint64_t(cy), k);
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::uint64_t> metre;  // occupied 1 m cells and their point counts
+  std::vector<double> count;
+  for (std::size_t a = 0; a < keyed.size(); ++a) {
+    if (a == 0 || keyed[a].first != keyed[a - 1].first)
+      metre.push_back(keyed[a].first), count.push_back(0);
+    count.back() += 1;
+  }
+  auto occupied = [&](std::uint64_t key) {
+    return std::binary_search(metre.begin(), metre.end(), key);
+  };
+  double interiorPoints = 0, interiorCells = 0;
+  for (std::size_t a = 0; a < metre.size(); ++a)
+    if (occupied(metre[a] + 1) && occupied(metre[a] - 1) && occupied(metre[a] + kRow) &&
+        occupied(metre[a] - kRow))
+      interiorPoints += count[a], interiorCells += 1;
+  return interiorCells >= 4 ? interiorPoints / interiorCells
+                            : double(xs.size()) / double(std::max<std::size_t>(metre.size(), 1));
+}
+
 // The canopy surface of a vegetated region: the highest first return per cell, the cell
 // canopyCellM or, with 0, the size that holds about 5 first returns at the region's density
 // (first returns per 1 m cell over the region's interior 1 m cells -- those whose four
@@ -323,27 +356,7 @@ CanopySurface canopySurface(const std::vector<double>& fx, const std::vector<dou
   };
   double cell = options.canopyCellM;
   if (!(cell > 0)) {
-    keyed.clear();
-    for (std::size_t k = 0; k < firstH.size(); ++k) keyed.emplace_back(cellKey(k, 1.0, 0, 0), k);
-    std::sort(keyed.begin(), keyed.end());
-    std::vector<std::uint64_t> metre;  // occupied 1 m cells and their return counts
-    std::vector<double> count;
-    for (std::size_t a = 0; a < keyed.size(); ++a) {
-      if (a == 0 || keyed[a].first != keyed[a - 1].first)
-        metre.push_back(keyed[a].first), count.push_back(0);
-      count.back() += 1;
-    }
-    auto occupied = [&](std::uint64_t key) {
-      return std::binary_search(metre.begin(), metre.end(), key);
-    };
-    double interiorReturns = 0, interiorCells = 0;
-    for (std::size_t a = 0; a < metre.size(); ++a)
-      if (occupied(metre[a] + 1) && occupied(metre[a] - 1) && occupied(metre[a] + kRow) &&
-          occupied(metre[a] - kRow))
-        interiorReturns += count[a], interiorCells += 1;
-    const double density = interiorCells >= 4
-                               ? interiorReturns / interiorCells
-                               : double(firstH.size()) / double(std::max<std::size_t>(metre.size(), 1));
+    const double density = pointDensity(fx, fy, keyed);
     cell = std::clamp(std::sqrt(5.0 / density), 0.25, 5.0);
   }
   const double inv = 1.0 / cell;
@@ -600,24 +613,43 @@ inline double envelopeAt(const std::vector<Plane3>& planes, int sign, double x, 
 // Refines the planes of an envelope on the points `active` (coordinates relative to the region):
 // each point belongs to the plane that forms the envelope at its (x, y), each plane is refitted
 // to its points (Magnani & Boyd's convex piecewise-linear fitting); planes left without points
-// are dropped. Writes the residuals h - envelope aligned with `active`.
+// are dropped. With clipSigmas > 0 each refit leaves out the points whose residual lies farther
+// than clipSigmas robust sigmas from the median residual of the current envelope (a wall or
+// ground point inside a roof's outline would pull the plane that owns it far down, and the
+// lower envelope then follows it). Writes the residuals h - envelope aligned with `active`.
 void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
                     const std::vector<double>& h, const std::vector<std::uint32_t>& active,
-                    int sign, int iterations, std::vector<Plane3>& planes,
+                    int sign, int iterations, double clipSigmas, std::vector<Plane3>& planes,
                     std::vector<double>& residuals) {
   std::vector<PlaneSums> sums;
   std::vector<std::uint8_t> owner(active.size(), 255);
+  const bool trim = clipSigmas > 0;
+  std::vector<double> res(active.size(), 0.0), work;
+  double lastLimit = INFINITY;
   for (int it = 0; it < iterations && !planes.empty(); ++it) {
     sums.assign(planes.size(), PlaneSums{});
     bool changed = false;
+    double med = 0, limit = INFINITY;
+    if (trim) {
+      for (std::size_t k = 0; k < active.size(); ++k) {
+        const std::uint32_t i = active[k];
+        res[k] = h[i] - envelopeAt(planes, sign, x[i], y[i], nullptr);
+      }
+      work = res;
+      med = medianInPlace(work);
+      for (double& r : work) r = std::abs(r - med);
+      limit = clipSigmas * 1.4826 * medianInPlace(work);
+      if (!(limit > 0)) limit = INFINITY;
+    }
     for (std::size_t k = 0; k < active.size(); ++k) {
       const std::uint32_t i = active[k];
       std::size_t w = 0;
       envelopeAt(planes, sign, x[i], y[i], &w);
       if (owner[k] != w) changed = true, owner[k] = std::uint8_t(w);
-      sums[w].add(x[i], y[i], h[i]);
+      if (std::abs(res[k] - med) <= limit) sums[w].add(x[i], y[i], h[i]);
     }
-    if (!changed) break;
+    if (!changed && limit == lastLimit) break;
+    lastLimit = limit;
     std::vector<Plane3> next;
     for (std::size_t k = 0; k < planes.size(); ++k) {
       Plane3 c = planes[k];
@@ -635,27 +667,31 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
   }
 }
 
-// Planes of the facets of a region's surface, for the envelope's start: a plane per cell of
-// about 2 m, the cells' gradients clustered into k groups (weighted k-means, farthest-point
-// start: deterministic), one plane per group fitted to its cells' points.
+// Planes of the facets of a region's surface, for the envelope's start: a plane per cell (of
+// about 2 m for the model gate and the BIC's sample count; finer ones for the starts), the
+// cells' gradients clustered into k groups (weighted k-means, farthest-point start:
+// deterministic), one plane per group fitted to its cells' points.
 struct FacetCells {
   std::vector<PlaneSums> cells;  // valid cells only
   std::vector<std::array<double, 2>> gradient;
   double cellVariance = kNaN;  // median residual variance of the cell planes
   std::size_t occupied = 0;     // cells with points: about the independent samples of the surface
+  double cellSize = 0;          // metres
 };
-// Coordinates relative to (x0, y0).
+// Coordinates relative to (x0, y0); cells of minCell metres or more (at most 4096 cells).
 FacetCells facetCells(const std::vector<double>& xa, const std::vector<double>& ya,
-                      const std::vector<double>& h, double x0, double y0) {
+                      const std::vector<double>& h, double x0, double y0, double minCell) {
   FacetCells out;
   double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
+  out.cellSize = 0;
   for (std::size_t i = 0; i < h.size(); ++i) {
     const double x = xa[i] - x0, y = ya[i] - y0;
     minX = std::min(minX, x), maxX = std::max(maxX, x);
     minY = std::min(minY, y), maxY = std::max(maxY, y);
   }
   const double area = (maxX - minX) * (maxY - minY);
-  const double cell = std::max(2.0, std::sqrt(area / 4096.0));
+  const double cell = std::max(minCell, std::sqrt(area / 4096.0));
+  out.cellSize = cell;
   const int cols = std::max(1, int((maxX - minX) / cell) + 1);
   const int rows = std::max(1, int((maxY - minY) / cell) + 1);
   thread_local std::vector<PlaneSums> grid;
@@ -675,6 +711,21 @@ FacetCells facetCells(const std::vector<double>& xa, const std::vector<double>& 
     out.cells.push_back(s);
     out.gradient.push_back({c[1], c[2]});
     variance.push_back(ssr / (s.n - 3));
+  }
+  // Cells far below the others (the ground or a wall seen beside a roof, inside the region's
+  // outline): below Tukey's lower fence Q1 - 1.5 IQR of the cells' mean heights, no facet (a
+  // flat plane at the ground would be the lower envelope everywhere).
+  if (out.cells.size() >= 4) {
+    std::vector<double> means;
+    for (const PlaneSums& c : out.cells) means.push_back(c.h / c.n);
+    std::vector<double> q = means;
+    const double q1 = percentileInPlace(q, 25.0), q3 = percentileInPlace(q, 75.0);
+    const double fence = q1 - 1.5 * (q3 - q1);
+    std::size_t keep = 0;
+    for (std::size_t k = 0; k < out.cells.size(); ++k)
+      if (means[k] >= fence)
+        out.cells[keep] = out.cells[k], out.gradient[keep] = out.gradient[k], variance[keep++] = variance[k];
+    out.cells.resize(keep), out.gradient.resize(keep), variance.resize(keep);
   }
   // Cells across a wall, a ridge or an edge (much rougher than the typical cell) give no facet.
   if (!variance.empty()) {
@@ -884,12 +935,22 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
   // roughness itself). Tried only when the plane leaves structure that local planes do not: its
   // residual variance is more than twice the median variance of ~2 m cell planes (a rough but
   // flat surface stays near 1; a pitched roof is hundreds).
-  const FacetCells cells = facetCells(x, y, h, x[0], y[0]);
+  const FacetCells cells = facetCells(x, y, h, x[0], y[0], 2.0);
   const double planeVariance = plane.dof > 0 ? plane.ssr / plane.dof : 0.0;
   if (!(cells.cellVariance >= 0) || !(planeVariance > 2.0 * cells.cellVariance)) return out;
   std::vector<double> lx(n), ly(n);
   for (std::size_t i = 0; i < n; ++i) lx[i] = x[i] - x[0], ly[i] = y[i] - y[0];
   const double samples = double(std::min<std::size_t>(n, cells.occupied));
+  // Starts for the envelopes (the fit is not convex: it needs good starts): the facet planes
+  // from cells holding about 10 and about 20 points (at least 6 make a plane; the facets of a
+  // small roof, a hip's end triangles, need cells smaller than 2 m) and from the ~2 m cells;
+  // each start is refined and the best score wins.
+  std::vector<std::pair<std::uint64_t, std::size_t>> keyed;
+  const double density = pointDensity(x, y, keyed);
+  std::vector<FacetCells> startCells;
+  startCells.push_back(facetCells(x, y, h, x[0], y[0], std::sqrt(10.0 / density)));
+  startCells.push_back(facetCells(x, y, h, x[0], y[0], std::sqrt(20.0 / density)));
+  startCells.push_back(cells);
   // The loss over every point: a clipped point counts as a residual at the clipping limit (a
   // model must not win by calling the surface it misfits outliers).
   auto score = [&](const ClippedFit& f) {
@@ -899,22 +960,29 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
   };
   double best = score(plane);
   for (int k = 2; k <= std::min(maxPlanes, 4); ++k) {
-    const std::vector<Plane3> start = facetPlanes(cells, k);
-    if (int(start.size()) < k) break;
-    for (int sign : {1, -1}) {
-      std::vector<Plane3> planes = start;
-      const ClippedFit f = fitWithClipping(
-          n, clipSigmas,
-          [&](int round, const std::vector<std::uint32_t>& active,
-              std::vector<std::uint32_t>& used, std::vector<double>& residuals) {
-            used = active;
-            refineEnvelope(lx, ly, h, active, sign, round == 0 ? 30 : 8, planes, residuals);
-            return 3 * int(planes.size());
-          });
-      if (planes.size() < 2) continue;  // collapsed to one plane: the plane model's job
-      const double s = score(f);
-      if (s < best) best = s, finish(f, int(planes.size()), sign);
+    std::vector<std::vector<Plane3>> starts;
+    for (const FacetCells& fc : startCells) {
+      std::vector<Plane3> start = facetPlanes(fc, k);
+      if (int(start.size()) == k && std::find(starts.begin(), starts.end(), start) == starts.end())
+        starts.push_back(std::move(start));
     }
+    if (starts.empty()) break;
+    for (const std::vector<Plane3>& start : starts)
+      for (int sign : {1, -1}) {
+        std::vector<Plane3> planes = start;
+        const ClippedFit f = fitWithClipping(
+            n, clipSigmas,
+            [&](int round, const std::vector<std::uint32_t>& active,
+                std::vector<std::uint32_t>& used, std::vector<double>& residuals) {
+              used = active;
+              refineEnvelope(lx, ly, h, active, sign, round == 0 ? 30 : 8, clipSigmas, planes,
+                             residuals);
+              return 3 * int(planes.size());
+            });
+        if (planes.size() < 2) continue;  // collapsed to one plane: the plane model's job
+        const double s = score(f);
+        if (s < best) best = s, finish(f, int(planes.size()), sign);
+      }
   }
   return out;
 }

@@ -3,7 +3,8 @@
 // a plane or an envelope of planes per region, canopy surface in vegetated regions). Asserts
 // the issue's criteria and prints a per-class table beside two fixed detrendings (one plane per
 // region, 2 m tiles) for comparison (docs/notes/issue-5.md). LISAR_VERBOSE=1 prints every
-// eligible region; LISAR_SYNTH_SEED=N runs another seed.
+// eligible region; LISAR_SYNTH_SEED=N runs another seed, LISAR_SYNTH_EXTENT=M another size (m),
+// LISAR_SYNTH_DENSITY=P another pulse density (pulses/m^2).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -34,8 +35,10 @@ double percentile(std::vector<double> v, double p) {
 TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
   Progress::setQuiet(true);
   SynthOptions so;
-  so.extent = 200.0;
+  so.extent = std::getenv("LISAR_SYNTH_EXTENT") ? std::atof(std::getenv("LISAR_SYNTH_EXTENT")) : 200.0;
+  so.density = std::getenv("LISAR_SYNTH_DENSITY") ? std::atof(std::getenv("LISAR_SYNTH_DENSITY")) : 10.0;
   so.seed = std::getenv("LISAR_SYNTH_SEED") ? std::strtoull(std::getenv("LISAR_SYNTH_SEED"), nullptr, 10) : 1;
+  const bool defaultCity = so.seed == 1 && so.extent == 200.0 && so.density == 10.0;
   const SyntheticCity city = generateCity(so);
   const PointCloud cloud = scanCityToCloud(city);
   const RasterF dtm = city.dtm();
@@ -144,7 +147,7 @@ TEST(RoughnessSynthAccuracy, SigmaShareAndCanopyAgainstTheTruth) {
   EXPECT_EQ(canopyWithin, canopyChecked);
   // How many regions of each kind the default city (seed 1) holds: the test must not pass
   // vacuously. Other seeds have other layouts (no pitched roof above the noise, fewer regions).
-  if (so.seed == 1) {
+  if (defaultCity) {
     EXPECT_GE(eligible, 15);
     EXPECT_GE(sigmaTally["building"].eligible, 3);  // pitched roofs
     EXPECT_GE(sigmaTally["high_vegetation"].eligible, 3);
