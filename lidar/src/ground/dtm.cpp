@@ -69,11 +69,7 @@ class DtmAccumulator {
         sum_(std::size_t(grid.cols) * grid.rows, 0.0),
         low_(sum_.size(), 0.0),
         count_(sum_.size(), 0) {
-    if (value_ == DtmCellValue::Adaptive) {
-      for (auto& m : moments_) m.assign(sum_.size(), 0.0);
-      last_.assign(sum_.size(), 0);
-      rejected_.assign(sum_.size(), 0);
-    }
+    if (value_ == DtmCellValue::Adaptive) cover_.assign(sum_.size(), CoverCell{});
   }
 
   // ground(i): whether point i is ground. Points outside the grid are clamped onto its edge
@@ -86,8 +82,8 @@ class DtmAccumulator {
       const bool isGround = ground(i);
       if (!isGround) {
         if (adaptive && coverCandidate(c, i)) {
-          const std::size_t k = cellOf(c, i);
-          ++last_[k], ++rejected_[k];
+          CoverCell& e = cover_[cellOf(c, i)];
+          ++e.last, ++e.rejected;
         }
         continue;
       }
@@ -100,12 +96,13 @@ class DtmAccumulator {
       low_[k] = count_[k] ? std::min(low_[k], z) : z;
       ++count_[k];
       if (adaptive) {
-        last_[k] += coverCandidate(c, i);
+        CoverCell& e = cover_[k];
+        e.last += coverCandidate(c, i);
         const double X = std::clamp(fx, double(col), double(col) + 1);
         const double Y = std::clamp(fy, double(row), double(row) + 1);
-        moments_[0][k] += X, moments_[1][k] += Y, moments_[2][k] += z;
-        moments_[3][k] += X * X, moments_[4][k] += X * Y, moments_[5][k] += Y * Y;
-        moments_[6][k] += X * z, moments_[7][k] += Y * z, moments_[8][k] += z * z;
+        double* m = e.m.data();
+        m[0] += X, m[1] += Y, m[2] += z, m[3] += X * X, m[4] += X * Y, m[5] += Y * Y;
+        m[6] += X * z, m[7] += Y * z, m[8] += z * z;
       }
     }
   }
@@ -163,63 +160,70 @@ class DtmAccumulator {
     const int cols = g_.cols, rows = g_.rows;
     const std::size_t cells = sum_.size();
     std::vector<std::uint8_t> rough(cells, 0);
-    auto boxSum = [&](auto&& value, std::vector<double>& out) {
-      std::vector<double> along(cells);
-      synth::parallelRows(rows, threads, [&](int r) {
-        for (int c = 0; c < cols; ++c) {
-          double t = 0;
-          for (int j = std::max(0, c - radius); j <= std::min(cols - 1, c + radius); ++j)
-            t += value(std::size_t(r) * cols + j);
-          along[std::size_t(r) * cols + c] = t;
-        }
-      });
-      out.assign(cells, 0.0);
-      synth::parallelRows(rows, threads, [&](int r) {
-        for (int c = 0; c < cols; ++c) {
-          double t = 0;
-          for (int j = std::max(0, r - radius); j <= std::min(rows - 1, r + radius); ++j)
-            t += along[std::size_t(j) * cols + c];
-          out[std::size_t(r) * cols + c] = t;
-        }
-      });
+    // Per cell: the 9 moments, the ground count, and (cells with ground only: a roof without
+    // ground beside a lawn is no cover over it) the cover candidates and the rejected ones.
+    constexpr int kSums = kMoments + 3;
+    using Sums = std::array<double, kSums>;
+    auto cellSums = [&](std::size_t k) {
+      Sums v{};
+      if (!count_[k]) return v;
+      const CoverCell& e = cover_[k];
+      for (int q = 0; q < kMoments; ++q) v[q] = e.m[q];
+      v[kMoments] = count_[k], v[kMoments + 1] = e.last, v[kMoments + 2] = e.rejected;
+      return v;
     };
-    std::vector<double> n;
-    boxSum([&](std::size_t k) { return double(count_[k]); }, n);
-    std::vector<double> nLast, nRejected;
-    // Only cells with ground count for the share: a roof without ground beside a lawn is not
-    // a cover over it.
-    boxSum([&](std::size_t k) { return count_[k] ? double(last_[k]) : 0.0; }, nLast);
-    boxSum([&](std::size_t k) { return count_[k] ? double(rejected_[k]) : 0.0; }, nRejected);
-    std::array<std::vector<double>, kMoments> m;
-    for (int q = 0; q < kMoments; ++q) boxSum([&](std::size_t k) { return moments_[q][k]; }, m[q]);
-    synth::parallelRows(rows, threads, [&](int row) {
-      for (std::size_t k = std::size_t(row) * cols; k < std::size_t(row + 1) * cols; ++k) {
-        if (!count_[k]) continue;
-        if (nLast[k] >= double(kDtmRoughMinPoints) && nRejected[k] > share * nLast[k]) {
-          rough[k] = 1;
-          continue;
+    // Bands of rows: the sums along each row of the band and its `radius` rows of halo, then
+    // along the columns; each sum adds the same cells in the same order for any band or thread.
+    constexpr int kBand = 32;
+    const int bands = (rows + kBand - 1) / kBand;
+    synth::parallelRows(bands, threads, [&](int band) {
+      const int r0 = band * kBand, r1 = std::min(rows, r0 + kBand);
+      const int h0 = std::max(0, r0 - radius), h1 = std::min(rows, r1 + radius);
+      std::vector<Sums> along(std::size_t(h1 - h0) * cols);
+      for (int r = h0; r < h1; ++r)
+        for (int c = 0; c < cols; ++c) {
+          Sums t{};
+          for (int j = std::max(0, c - radius); j <= std::min(cols - 1, c + radius); ++j) {
+            const Sums v = cellSums(std::size_t(r) * cols + j);
+            for (int q = 0; q < kSums; ++q) t[q] += v[q];
+          }
+          along[std::size_t(r - h0) * cols + c] = t;
         }
-        if (n[k] < double(kDtmRoughMinPoints)) continue;
-        const double w = 1.0 / n[k];
-        const double mx = m[0][k] * w, my = m[1][k] * w, mz = m[2][k] * w;
-        const double cxx = m[3][k] * w - mx * mx, cxy = m[4][k] * w - mx * my;
-        const double cyy = m[5][k] * w - my * my, cxz = m[6][k] * w - mx * mz;
-        const double cyz = m[7][k] * w - my * mz, czz = m[8][k] * w - mz * mz;
-        // Plane z = mz + a (X - mx) + b (Y - my); degenerate positions (all on a line): the
-        // slope along the line only.
-        double residual = czz;
-        const double det = cxx * cyy - cxy * cxy;
-        if (det > 1e-9 * std::max(1e-12, cxx * cyy)) {
-          const double a = (cxz * cyy - cyz * cxy) / det, b = (cyz * cxx - cxz * cxy) / det;
-          residual = czz - a * cxz - b * cyz;
-        } else if (cxx + cyy > 1e-12) {
-          const double cx = cxx > cyy ? cxx : cyy, cz = cxx > cyy ? cxz : cyz;
-          residual = czz - cz * cz / cx;
+      for (int row = r0; row < r1; ++row)
+        for (int c = 0; c < cols; ++c) {
+          const std::size_t k = std::size_t(row) * cols + c;
+          if (!count_[k]) continue;
+          Sums t{};
+          for (int j = std::max(0, row - radius); j <= std::min(rows - 1, row + radius); ++j) {
+            const Sums& v = along[std::size_t(j - h0) * cols + c];
+            for (int q = 0; q < kSums; ++q) t[q] += v[q];
+          }
+          const double n = t[kMoments], nLast = t[kMoments + 1], nRejected = t[kMoments + 2];
+          if (nLast >= double(kDtmRoughMinPoints) && nRejected > share * nLast) {
+            rough[k] = 1;
+            continue;
+          }
+          if (n < double(kDtmRoughMinPoints)) continue;
+          const double w = 1.0 / n;
+          const double mx = t[0] * w, my = t[1] * w, mz = t[2] * w;
+          const double cxx = t[3] * w - mx * mx, cxy = t[4] * w - mx * my;
+          const double cyy = t[5] * w - my * my, cxz = t[6] * w - mx * mz;
+          const double cyz = t[7] * w - my * mz, czz = t[8] * w - mz * mz;
+          // Plane z = mz + a (X - mx) + b (Y - my); degenerate positions (all on a line): the
+          // slope along the line only.
+          double residual = czz;
+          const double det = cxx * cyy - cxy * cxy;
+          if (det > 1e-9 * std::max(1e-12, cxx * cyy)) {
+            const double a = (cxz * cyy - cyz * cxy) / det, b = (cyz * cxx - cxz * cxy) / det;
+            residual = czz - a * cxz - b * cyz;
+          } else if (cxx + cyy > 1e-12) {
+            const double cx = cxx > cyy ? cxx : cyy, cz = cxx > cyy ? cxz : cyz;
+            residual = czz - cz * cz / cx;
+          }
+          // Unbiased for the three plane parameters.
+          const double variance = std::max(0.0, residual) * n / (n - 3);
+          rough[k] = variance > threshold * threshold;
         }
-        // Unbiased for the three plane parameters.
-        const double variance = std::max(0.0, residual) * n[k] / (n[k] - 3);
-        rough[k] = variance > threshold * threshold;
-      }
     });
     return rough;
   }
@@ -227,8 +231,14 @@ class DtmAccumulator {
   DtmGrid g_;
   DtmCellValue value_;
   std::vector<double> sum_, low_;
-  std::vector<std::uint32_t> count_, last_, rejected_;
-  std::array<std::vector<double>, kMoments> moments_;
+  std::vector<std::uint32_t> count_;
+  // Adaptive only: per cell the moments of its ground points and the counts of its cover
+  // candidates (last/only returns) and of those not ground.
+  struct CoverCell {
+    std::array<double, kMoments> m{};
+    std::uint32_t last = 0, rejected = 0;
+  };
+  std::vector<CoverCell> cover_;
 };
 
 [[noreturn]] void noGround() {
