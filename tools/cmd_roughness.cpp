@@ -66,6 +66,9 @@ lisar::tools::Action setup(CLI::App& sub) {
                  "Canopy cells lower than this (m) beside canopy are left out (pulses through a "
                  "crown's edge); amid low cells they are gaps")
       ->capture_default_str();
+  sub.add_option("--canopy-min-gap", o->estimate.canopyMinGapM,
+                 "Low patches beside canopy narrower than this (m) are crown edges, not gaps")
+      ->capture_default_str();
   sub.add_option("--cell", o->estimate.rasterCellM,
                  "Raster cell (m) for polygon and class regions")
       ->capture_default_str();

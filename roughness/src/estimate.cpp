@@ -65,6 +65,8 @@ void validate(const EstimateOptions& o) {
     throw Error(concat(kStage, ": --clip ", o.clipSigmas, " must be >= 0"));
   if (!(o.canopyMinHeightM >= 0 && std::isfinite(o.canopyMinHeightM)))
     throw Error(concat(kStage, ": --canopy-min-height ", o.canopyMinHeightM, " must be >= 0"));
+  if (!(o.canopyMinGapM >= 0 && o.canopyMinGapM <= 100))
+    throw Error(concat(kStage, ": --canopy-min-gap ", o.canopyMinGapM, " must be in 0..100 m"));
   if (!(o.canopyCellM >= 0 && std::isfinite(o.canopyCellM)))
     throw Error(concat(kStage, ": --canopy-cell ", o.canopyCellM,
                        " must be >= 0 (0: about 5 first returns a cell)"));
@@ -322,15 +324,16 @@ double pointDensity(const std::vector<double>& xs, const std::vector<double>& ys
 // neighbours hold returns too, so that the outline's partial cells do not dilute it -- or over
 // every occupied 1 m cell when fewer than 4 are interior; 0.7 m at 10 pulses/m^2): fewer
 // returns per cell leave the top of a porous crown undersampled, more blur the crown's shape.
-// Low cells (top below canopyMinHeightM): gaps in the canopy are at least two cells across;
-// the low cells of a 2 x 2 block of low cells (gap cores) and the low cells next to a core (the
-// rest of the gap, one reconstruction step of the morphological opening) count, and so do low
-// cells with no canopy cell beside them (open ground); any other low cell next to a canopy cell
-// is a pit or a crown edge -- every pulse in it went through a porous crown's thin edge, or the
-// outline's cells overlap the crown's rim -- and is left out. A canopy cell bordering a counted
-// gap cell straddles the gap's edge: it counts as the mixture of its top (share 1 - g) and the
-// mean of its low returns (share g), g = (q - p) / (1 - p) clamped to [0, 1], q its share of low
-// first returns, p the share of low first returns in the interior canopy cells (all eight
+// Low cells (top below canopyMinHeightM): a gap in the canopy is at least canopyMinGapM and
+// two cells across; the low cells of a block of low cells that wide (gap cores) and the low
+// cells next to a core (the rest of the gap, one reconstruction step of the morphological
+// opening) count, and so do low cells with no canopy cell beside them (open ground); any
+// other low cell next to a canopy cell is a pit or a crown edge -- slanted pulses that reached
+// the ground under a crown's rim (up to about the crown base height x tan(scan angle), 1-2 m
+// at 20 degrees), pulses through its thin edge, or the outline's cells overlapping its rim --
+// and is left out. A canopy cell bordering a counted gap cell straddles the gap's edge: it
+// counts as the mixture of its top (share 1 - g) and the mean of its low returns (share g),
+// g = (q - p) / (1 - p) clamped to [0, 1], q its share of low first returns, p the share of low first returns in the interior canopy cells (all eight
 // neighbours canopy: the crowns' pass-through share). sigma is the standard deviation of these
 // cell heights about their mean (the heights are above the ground already: no plane), less the
 // variogram's nugget -- the cell-to-cell noise of the top-return depth, 2 g(1) - g(2) with g(k)
@@ -406,11 +409,15 @@ CanopySurface canopySurface(const std::vector<double>& fx, const std::vector<dou
         }
       return false;
     };
+    const int block = std::max(2, int(std::ceil(options.canopyMinGapM / cell - 1e-9)));
     for (std::size_t a = 0; a < n; ++a)
-      for (int cx = -1; cx <= 0 && !canopyCell[a] && !core[a]; ++cx)
-        for (int cy = -1; cy <= 0 && !core[a]; ++cy)
-          core[a] = lowAt(a, cx, cy) && lowAt(a, cx + 1, cy) && lowAt(a, cx, cy + 1) &&
-                    lowAt(a, cx + 1, cy + 1);
+      for (int cx = 1 - block; cx <= 0 && !canopyCell[a] && !core[a]; ++cx)
+        for (int cy = 1 - block; cy <= 0 && !core[a]; ++cy) {
+          bool all = true;
+          for (int dx = 0; dx < block && all; ++dx)
+            for (int dy = 0; dy < block && all; ++dy) all = lowAt(a, cx + dx, cy + dy);
+          core[a] = all;
+        }
     for (std::size_t a = 0; a < n; ++a)
       drop[a] = !canopyCell[a] && !core[a] &&
                 anyNeighbour(a, [&](std::size_t b) { return bool(canopyCell[b]); }) &&

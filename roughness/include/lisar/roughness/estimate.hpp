@@ -39,11 +39,12 @@
 // the crowns; sigma_h there is that of the canopy surface (sigma source "canopy_surface"; only
 // with surface = First): the highest first return per canopy cell (canopyCellM, 0: the size that
 // holds about 5 first returns at the density of the region's interior 1 m cells, 0.7 m at 10
-// pulses/m^2). Low cells (below canopyMinHeightM): gaps are at least two cells across -- low
-// cells in or next to a 2 x 2 block of low cells count (a morphological opening of the low mask
-// with one reconstruction step), as do low cells with no canopy beside them; any other low cell
-// next to a canopy cell is a pit or crown edge (pulses through a crown's thin edge) and is left
-// out. A canopy cell bordering a counted gap counts as the mixture of its top and its low
+// pulses/m^2). Low cells (below canopyMinHeightM): a gap in the canopy is at least
+// canopyMinGapM (default 1.4 m) and two cells across -- low cells in or next to a block of
+// low cells that wide (a morphological opening of the low mask with one reconstruction step)
+// count, as do low cells with no canopy beside them; any other low cell next to a canopy cell
+// is a crown edge (slanted pulses reaching the ground under a crown's rim, pulses through its
+// thin edge, outline cells overlapping it) and is left out. A canopy cell bordering a counted gap counts as the mixture of its top and its low
 // returns, by its share of low returns beyond the crowns' pass-through share (that of the
 // interior canopy cells). sigma: the standard deviation of these cell heights about their mean
 // (no plane: heights are above the ground already) less, in quadrature, the variogram nugget
@@ -91,6 +92,7 @@ struct EstimateOptions {
   double clipSigmas = 5.0;                    // drop residuals beyond this x robust sigma; 0: keep all
   double canopyCellM = 0.0;                   // canopy surface cell (m); 0: ~5 first returns a cell
   double canopyMinHeightM = 2.0;              // first returns lower than this are not canopy (m)
+  double canopyMinGapM = 1.4;                 // narrower low patches beside canopy: crown edges (m)
   double rasterCellM = 1.0;                   // raster cell for polygon and class regions
   std::uint64_t maxRasterCells = 25'000'000;  // a larger grid is refused (memory)
   int threads = 0;                            // 0: std::thread::hardware_concurrency()
