@@ -403,13 +403,13 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
                   rmOf(d2, "low_vegetation"), negativeShare(cloud, d2, ref, gThreads),
                   negativeShare(cloud, d2, ground, gThreads), wall, cpu);
     }
-    // Default chain: auto = the file's class 2 (the synthetic city writes lawns, soil and
-    // forest floor as 2; roads 11 and water 9 are not class 2, so TIN-filled).
+    // The file's class 2 only (`lisar dtm --ground-classes 2`, PDAL's choice): the synthetic
+    // city writes lawns, soil and forest floor as 2; roads 11 and water 9 are then TIN-filled.
     std::vector<std::uint8_t> class2(cloud.size());
     for (std::size_t i = 0; i < cloud.size(); ++i) class2[i] = cloud.classification[i] == 2;
     for (const auto& [name, dopt] : variants) {
       const lisar::RasterF d2 = lisar::buildDtm(cloud, dopt, &class2);
-      std::printf("| auto chain (file's class 2), %s | | %.3f | %.3f | %.3f | %.3f%% | "
+      std::printf("| auto chain, class 2 only, %s | | %.3f | %.3f | %.3f | %.3f%% | "
                   "(class-2 non-ground: %.3f%%) | | |\n",
                   variantName(dopt).c_str(), rmOf(d2, "OPEN (road+ground+water)"),
                   rmOf(d2, "building"), rmOf(d2, "low_vegetation"),
@@ -419,8 +419,18 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
     {
       lisar::PointCloud c2 = cloud;
       lisar::normalizeHeights(c2, lisar::buildDtm(cloud, {}, &class2), no);
-      printNegatives("city normalize, auto chain (DTM from the file's class 2), non-ground by "
-                     "the truth", c2, ref);
+      printNegatives("city normalize, auto chain with class 2 only, non-ground by the truth", c2,
+                     ref);
+    }
+    {
+      // The default chain: `lisar ground` (auto: the file's classes) then `lisar dtm` (ground =
+      // classes 2, 9 water, 11 road surface: the reference ground of the city).
+      const lisar::RasterF d3 = lisar::buildDtm(cloud, {}, &ref);
+      std::printf("default chain (auto, DTM from classes 2, 9, 11, default cell value): RMSE open "
+                  "%.3f, buildings %.3f, "
+                  "low veg %.3f, HAG < -0.2 of the truth non-ground %.3f%%\n",
+                  rmOf(d3, "OPEN (road+ground+water)"), rmOf(d3, "building"),
+                  rmOf(d3, "low_vegetation"), negativeShare(cloud, d3, ref, gThreads));
     }
     const lisar::GroundErrors ge = lisar::compareGround(ref, class2);
     std::printf("auto chain ground (class 2) vs reference (2, 9, 11): Type I %.2f%%, Type II "

@@ -1,4 +1,5 @@
-// lisar dtm IN -o dtm.tif: a terrain raster from the ground points (class 2), holes TIN-filled.
+// lisar dtm IN -o dtm.tif: a terrain raster from the ground points (classes 2, 9 water, 11 road
+// surface by default), holes TIN-filled.
 #include <cstdio>
 #include <memory>
 
@@ -17,10 +18,15 @@ struct Opts {
 
 lisar::tools::Action setup(CLI::App& sub) {
   auto o = std::make_shared<Opts>();
-  sub.add_option("input", o->in, "Point cloud with ground classified (class 2)")->required();
+  sub.add_option("input", o->in, "Point cloud with ground classified (see --ground-classes)")->required();
   sub.add_option("-o,--output", o->out, "DTM raster: .tif (GeoTIFF) or .exr (float32)")
       ->required();
   sub.add_option("--resolution", o->dtm.resolution, "Cell size in metres")->capture_default_str();
+  sub.add_option("--ground-classes", o->dtm.groundClasses,
+                 "Classes taken as ground: 2 and the bare-earth surfaces water 9 and road "
+                 "surface 11 (use 2 for class 2 only, as PDAL)")
+      ->delimiter(',')
+      ->capture_default_str();
   sub.add_option("--cell-value", o->cellValue,
                  "adaptive, mean or lowest of the ground points in a cell. adaptive: the mean, "
                  "but the lowest where the cell is under a vegetation cover: in the "

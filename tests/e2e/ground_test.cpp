@@ -108,7 +108,7 @@ TEST(GroundE2e, ClassMethodWithoutGroundAndBadMethodAreOneLineErrors) {
   r = test::runLisar("dtm " + in + " -o " + (dir / "d.tif").string());
   EXPECT_EQ(r.exitCode, 1);
   EXPECT_EQ(r.err,
-            "lisar: dtm: the cloud has no ground points (class 2); classify it first with "
+            "lisar: dtm: the cloud has no ground points (class 2, 9 or 11); classify it first with "
             "`lisar ground`\n");
   EXPECT_FALSE(std::filesystem::exists(dir / "d.tif"));
 }

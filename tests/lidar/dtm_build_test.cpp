@@ -145,12 +145,15 @@ TEST(Dtm, AdaptiveCoverShareCountsLowLastReturnsThatAreNotGround) {
   };
   const double truth = 50.0 + 0.2 * 20.5 - 0.1 * (30 - 10 - 0.5);
   EXPECT_NEAR(cellValue(cloud, 20, 10), truth, 2e-4);  // lowest (share 4/6 > 0.3)
-  // The same non-ground returns as roads (11), water (9) or noise (7) are no cover: the mean.
+  // The same non-ground returns as roads (11), water (9) or noise (7) are no cover: the mean
+  // (9 and 11 are ground by default: here the DTM takes class 2 only).
+  DtmOptions class2Only;
+  class2Only.groundClasses = {2};
   for (std::uint8_t k : {7, 9, 11}) {
     PointCloud c = cloud;
     for (auto& cls : c.classification)
       if (cls == 3) cls = k;
-    EXPECT_NEAR(cellValue(c, 20, 10), truth + 0.21, 2e-4) << int(k);
+    EXPECT_NEAR(buildDtm(c, class2Only).at(20, 10), truth + 0.21, 2e-4) << int(k);
   }
   // First returns of two (the cover's top over a ground return) are no cover candidates.
   {
@@ -179,6 +182,7 @@ TEST(Dtm, AdaptiveCoverShareCountsLowLastReturnsThatAreNotGround) {
   EXPECT_EQ(st.cellsLowest, 0u);
 }
 
+
 std::string errorOf(const PointCloud& cloud, const DtmOptions& o) {
   try {
     buildDtm(cloud, o);
@@ -186,6 +190,31 @@ std::string errorOf(const PointCloud& cloud, const DtmOptions& o) {
     return e.what();
   }
   return "no error";
+}
+
+TEST(Dtm, GroundClassesAreTwoWaterAndRoadByDefault) {
+  // One cell each: class 2 at 1, water (9) at 3, road surface (11) at 5, a building (6) at 50.
+  PointCloud cloud;
+  cloud.x = {0.5, 1.5, 2.5, 3.5};
+  cloud.y = {0.5, 0.5, 0.5, 0.5};
+  cloud.z = {1, 3, 5, 50};
+  cloud.classification = {2, 9, 11, 6};
+  DtmOptions noFill;
+  noFill.fillHoles = false;
+  const RasterF dtm = buildDtm(cloud, noFill);
+  ASSERT_EQ(dtm.cols, 4);
+  EXPECT_FLOAT_EQ(dtm.at(0, 0), 1.0f);
+  EXPECT_FLOAT_EQ(dtm.at(1, 0), 3.0f);
+  EXPECT_FLOAT_EQ(dtm.at(2, 0), 5.0f);
+  EXPECT_TRUE(dtm.isNodata(dtm.at(3, 0)));
+  noFill.groundClasses = {2};  // PDAL's choice
+  const RasterF only2 = buildDtm(cloud, noFill);
+  EXPECT_FLOAT_EQ(only2.at(0, 0), 1.0f);
+  EXPECT_TRUE(only2.isNodata(only2.at(1, 0)));
+  EXPECT_TRUE(only2.isNodata(only2.at(2, 0)));
+  cloud.classification = {1, 9, 11, 6};
+  EXPECT_EQ(errorOf(cloud, noFill),
+            "dtm: the cloud has no ground points (class 2); classify it first with `lisar ground`");
 }
 
 TEST(Dtm, AdaptiveOptionsAreChecked) {
@@ -232,7 +261,7 @@ TEST(Dtm, NoGroundPointsIsAnError) {
     FAIL();
   } catch (const Error& e) {
     EXPECT_STREQ(e.what(),
-                 "dtm: the cloud has no ground points (class 2); classify it first with `lisar "
+                 "dtm: the cloud has no ground points (class 2, 9 or 11); classify it first with `lisar "
                  "ground`");
   }
   DtmOptions bad;

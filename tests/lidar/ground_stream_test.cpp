@@ -205,7 +205,7 @@ TEST(GroundStream, ErrorsAreTheInMemoryOnes) {
             }),
             "ground: --method class: the cloud has no class-2 (ground) points; use smrf");
   EXPECT_EQ(test::errorOf([&] { buildDtmFromLas(dir / "noground.las", {}, {}, nullptr, 100); }),
-            "dtm: the cloud has no ground points (class 2); classify it first with `lisar ground`");
+            "dtm: the cloud has no ground points (class 2, 9 or 11); classify it first with `lisar ground`");
   EXPECT_FALSE(std::filesystem::exists(dir / "o.las"));
 }
 

@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <optional>
+#include <string>
 
 #include "../parallel_rows.hpp"
 #include "lisar/core/error.hpp"
@@ -241,9 +242,26 @@ class DtmAccumulator {
   std::vector<CoverCell> cover_;
 };
 
-[[noreturn]] void noGround() {
-  throw Error(
-      "dtm: the cloud has no ground points (class 2); classify it first with `lisar ground`");
+std::string classList(const std::vector<int>& classes) {
+  std::string out;
+  for (std::size_t k = 0; k < classes.size(); ++k)
+    out += (k ? (k + 1 == classes.size() ? " or " : ", ") : "") + std::to_string(classes[k]);
+  return out;
+}
+
+[[noreturn]] void noGround(const DtmOptions& options) {
+  throw Error(concat("dtm: the cloud has no ground points (class ", classList(options.groundClasses),
+                     "); classify it first with `lisar ground`"));
+}
+
+// The classes that are ground for the DTM, as a lookup table.
+std::array<bool, 256> groundClassTable(const DtmOptions& options) {
+  std::array<bool, 256> t{};
+  for (int k : options.groundClasses) {
+    if (k < 0 || k > 255) throw Error(concat("dtm: ground class ", k, " is not 0..255"));
+    t[std::size_t(k)] = true;
+  }
+  return t;
 }
 
 }  // namespace
@@ -253,9 +271,10 @@ RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
   checkResolution(options);
   const std::size_t n = cloud.size();
   if (isGround) LISAR_CHECK(isGround->size() == n);
+  const std::array<bool, 256> groundClass = groundClassTable(options);
   auto ground = [&](std::size_t i) {
     if (isGround) return (*isGround)[i] != 0;
-    return cloud.hasClassification() && cloud.classification[i] == 2;
+    return cloud.hasClassification() && groundClass[cloud.classification[i]];
   };
   double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
   std::size_t groundPoints = 0;
@@ -267,7 +286,7 @@ RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
     maxY = std::max(maxY, cloud.y[i]);
     groundPoints += ground(i);
   }
-  if (groundPoints == 0) noGround();
+  if (groundPoints == 0) noGround(options);
   const double cell = options.resolution / cloud.crs.horizontalToMetre();
   DtmAccumulator acc(gridFor(minX, minY, maxX, maxY, cell, options), options.cellValue);
   acc.add(cloud, ground);
@@ -285,8 +304,11 @@ RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& opt
   std::optional<DtmAccumulator> acc;
   double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
   std::size_t groundPoints = 0;
-  auto isClass2 = [](const PointCloud& c) {
-    return [&c](std::size_t i) { return c.hasClassification() && c.classification[i] == 2; };
+  const std::array<bool, 256> groundClass = groundClassTable(options);
+  auto isClass2 = [&groundClass](const PointCloud& c) {
+    return [&c, &groundClass](std::size_t i) {
+      return c.hasClassification() && groundClass[c.classification[i]];
+    };
   };
   readLasChunked(
       path, chunkPoints,
@@ -309,12 +331,12 @@ RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& opt
           maxX = std::max(maxX, chunk.x[i]);
           minY = std::min(minY, chunk.y[i]);
           maxY = std::max(maxY, chunk.y[i]);
-          groundPoints += chunk.hasClassification() && chunk.classification[i] == 2;
+          groundPoints += chunk.hasClassification() && groundClass[chunk.classification[i]];
         }
         acc->add(chunk, isClass2(chunk));
       },
       read, &header);
-  if (groundPoints == 0) noGround();
+  if (groundPoints == 0) noGround(options);
   const DtmGrid truth = gridFor(minX, minY, maxX, maxY, cell, options);
   if (!(truth == *guess)) {
     acc.emplace(truth, value);

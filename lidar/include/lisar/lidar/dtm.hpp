@@ -50,6 +50,10 @@ struct DtmOptions {
   int roughRadius = 2;       // adaptive: neighbourhood of (2r + 1)^2 cells (5 x 5 m at 1 m)
   bool fillHoles = true;     // TIN interpolation of empty cells inside the hull
   int threads = 0;           // adaptive neighbourhood sums (0 = all cores; same result for any)
+  // Classes that are ground when no mask is given: ground 2 and the bare-earth surfaces that
+  // have their own ASPRS class, water 9 and road surface 11 (as lidR's rasterize_terrain takes
+  // 2 and 9; PDAL takes 2 only: {2}).
+  std::vector<int> groundClasses = {2, 9, 11};
 };
 
 struct DtmStats {
@@ -61,12 +65,12 @@ struct DtmStats {
   std::string verticalUnits;  // the cloud's z unit ("metre", "foot", ...)
 };
 
-// Ground = `isGround` when given (one per point), else classification == 2. Throws
+// Ground = `isGround` when given (one per point), else a class in options.groundClasses. Throws
 // lisar::Error ("dtm: ...") when there is no ground point or the raster would be too large.
 RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
                  const std::vector<std::uint8_t>* isGround = nullptr, DtmStats* stats = nullptr);
 
-// Streaming: the same raster as buildDtm(readPointCloud(path), options) with ground = class 2,
+// Streaming: the same raster as buildDtm(readPointCloud(path), options) (ground by class),
 // from a LAS file read in chunks of `chunkPoints` (memory: the raster and one chunk). One pass
 // when the header's bounds give the grid of the points' true bounds (lisar's files always),
 // a second pass otherwise.
