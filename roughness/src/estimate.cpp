@@ -409,7 +409,7 @@ CanopySurface canopySurface(const std::vector<double>& fx, const std::vector<dou
         }
       return false;
     };
-    const int block = std::max(2, int(std::ceil(options.canopyMinGapM / cell - 1e-9)));
+    const int block = std::max(2, int(std::lround(options.canopyMinGapM / cell)));
     for (std::size_t a = 0; a < n; ++a)
       for (int cx = 1 - block; cx <= 0 && !canopyCell[a] && !core[a]; ++cx)
         for (int cy = 1 - block; cy <= 0 && !core[a]; ++cy) {
