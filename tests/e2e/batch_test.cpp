@@ -230,10 +230,10 @@ TEST_F(BatchCity, EveryTileDoneAndTheSummarySaysSo) {
       const fs::path tile = path(name) / "tiles" / t["name"].get<std::string>();
       EXPECT_TRUE(fs::exists(tile / "DONE")) << tile;
       EXPECT_TRUE(fs::exists(tile / "log.txt")) << tile;
-      // Per-tile buffer: at least the SMRF window (+2 cells), at most the plan's largest; the
+      // Per-tile buffer: at least the 30 m SMRF window (+2 cells), at most the plan's largest; the
       // buffered input holds more than the tile and stays inside its core grown by its buffer.
       const double b = t["buffer_m"];
-      EXPECT_GE(b, 20.0) << tile;
+      EXPECT_GE(b, 32.0) << tile;
       EXPECT_LE(b, plan["buffer_m"].get<double>()) << tile;
       EXPECT_GE(b, t["h_max_m"].get<double>() / std::tan(35 * M_PI / 180)) << tile;
       const LasHeaderInfo h = readLasHeader(tile / "input.las");

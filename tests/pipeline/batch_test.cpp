@@ -38,7 +38,7 @@ PointCloud gridCloud(double x0, double y0, double w, double h, double step,
 }
 
 TEST(BatchBuffer, LargestOfGroundWindowLayoverAndShadowPlusTwoCells) {
-  // h = 30 m at 35 degrees: layover reach 30 / tan 35 = 42.844 m beats the 18 m window.
+  // h = 30 m at 35 degrees: layover reach 30 / tan 35 = 42.844 m beats an 18 m window.
   EXPECT_NEAR(batchBufferM(18, 30, 35, 1), 30 / std::tan(35 * M_PI / 180) + 2, 1e-9);
   // At 60 degrees the shadow reach 30 tan 60 = 51.96 m is the largest.
   EXPECT_NEAR(batchBufferM(18, 30, 60, 0.5), 30 * std::tan(60 * M_PI / 180) + 1, 1e-9);
@@ -70,7 +70,7 @@ TEST(BatchPlan, ExtentsCoresHeightRangeAndUnreadableTiles) {
   // h_max: the largest per-tile 99.9th minus 1st percentile of z: the 1st percentile is the
   // second column (x = 500001.5, z = 100.225), the 99.9th the last (x = 500099.5, z = 114.925).
   EXPECT_NEAR(plan.hMaxM, 14.7, 0.002);
-  EXPECT_NEAR(plan.bufferM, std::max(18.0, plan.hMaxM * std::tan(40 * M_PI / 180)) + 2, 1e-9);
+  EXPECT_NEAR(plan.bufferM, std::max(30.0, plan.hMaxM * std::tan(40 * M_PI / 180)) + 2, 1e-9);
   EXPECT_DOUBLE_EQ(plan.incidenceDeg, 40);
   EXPECT_TRUE(plan.tiles[0].error.empty());
   EXPECT_NE(plan.tiles[2].error.find("bad.las"), std::string::npos) << plan.tiles[2].error;
@@ -100,7 +100,7 @@ TEST(BatchPlan, PerTileHMaxOnlyFromNeighboursWithinTheirReach) {
   }
   const double cot35 = 1 / std::tan(35 * M_PI / 180), tan60 = std::tan(60 * M_PI / 180);
   // 35 degrees: the tower reaches 60 cot 35 + 2 = 87.7 m: tile b (0.5 m from a's last points)
-  // gets it, tile c (its core starts 100.5 m from them) and d do not: the 18 m window + 2 m.
+  // gets it, tile c (its core starts 100.5 m from them) and d do not: the 30 m window + 2 m.
   BatchPlan plan = planBatch(json::object(), dir.path(), files, dir / "o");
   ASSERT_EQ(plan.tiles.size(), 4u);
   EXPECT_NEAR(plan.tiles[0].hMaxM, 60, 1e-6);
@@ -109,23 +109,23 @@ TEST(BatchPlan, PerTileHMaxOnlyFromNeighboursWithinTheirReach) {
   EXPECT_DOUBLE_EQ(plan.tiles[3].hMaxM, 0);
   EXPECT_NEAR(plan.tiles[0].bufferM, 60 * cot35 + 2, 1e-6);
   EXPECT_NEAR(plan.tiles[1].bufferM, 60 * cot35 + 2, 1e-6);
-  EXPECT_DOUBLE_EQ(plan.tiles[2].bufferM, 20);
-  EXPECT_DOUBLE_EQ(plan.tiles[3].bufferM, 20);
+  EXPECT_DOUBLE_EQ(plan.tiles[2].bufferM, 32);
+  EXPECT_DOUBLE_EQ(plan.tiles[3].bufferM, 32);
   EXPECT_NEAR(plan.hMaxM, 60, 1e-6);
   EXPECT_NEAR(plan.bufferM, 60 * cot35 + 2, 1e-6);
-  EXPECT_DOUBLE_EQ(plan.buffer(2), 20);  // metric tiles: tile units are metres
+  EXPECT_DOUBLE_EQ(plan.buffer(2), 32);  // metric tiles: tile units are metres
   // 60 degrees: the shadow reach 60 tan 60 + 2 = 105.9 m also covers tile c, not tile d
   // (200.5 m away).
   plan = planBatch(json{{"sensor", {{"incidence_deg", 60.0}}}}, dir.path(), files, dir / "o60");
   EXPECT_NEAR(plan.tiles[2].hMaxM, 60, 1e-6);
   EXPECT_NEAR(plan.tiles[2].bufferM, 60 * tan60 + 2, 1e-6);
   EXPECT_DOUBLE_EQ(plan.tiles[3].hMaxM, 0);
-  EXPECT_DOUBLE_EQ(plan.tiles[3].bufferM, 20);
+  EXPECT_DOUBLE_EQ(plan.tiles[3].bufferM, 32);
   // The plan file keeps the per-tile values.
   writePlan(plan);
   const BatchPlan back = readPlan(dir / "o60");
   EXPECT_NEAR(back.tiles[2].hMaxM, 60, 1e-6);
-  EXPECT_DOUBLE_EQ(back.tiles[3].bufferM, 20);
+  EXPECT_DOUBLE_EQ(back.tiles[3].bufferM, 32);
 }
 
 TEST(BatchPlan, SparseTilesStoppingShortOfTheCutStillMeet) {

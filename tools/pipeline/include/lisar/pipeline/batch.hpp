@@ -61,7 +61,7 @@ struct BatchPlan {
   std::filesystem::path outDir;
   double unitToMetre = 1;  // horizontal unit of the tiles
   double incidenceDeg = 35;
-  double groundWindowM = 18;  // ground.smrf.max_window
+  double groundWindowM = 30;  // ground.smrf.max_window (SmrfOptions' default)
   double hMaxM = 0;           // from the data: the largest tile h_max
   double bufferM = 0;         // the largest tile buffer, metres
   double gridM = 1;           // DTM cell
