@@ -409,7 +409,11 @@ CanopySurface canopySurface(const std::vector<double>& fx, const std::vector<dou
         }
       return false;
     };
-    const int block = std::max(2, int(std::lround(options.canopyMinGapM / cell)));
+    // Gap cores: low cells in a block x block square of low cells (at most 32 cells: the
+    // search costs up to block^4 look-ups a low cell; a wider minimum gap is then only as
+    // strict as 32 cells).
+    const int block =
+        int(std::clamp(std::lround(options.canopyMinGapM / cell), long(2), long(32)));
     for (std::size_t a = 0; a < n; ++a)
       for (int cx = 1 - block; cx <= 0 && !canopyCell[a] && !core[a]; ++cx)
         for (int cy = 1 - block; cy <= 0 && !core[a]; ++cy) {
