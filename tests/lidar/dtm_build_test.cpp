@@ -101,6 +101,8 @@ PointCloud lawnAndCover(double slopeX, double slopeY, std::uint8_t coverClass = 
 }
 
 TEST(Dtm, AdaptiveTakesTheLowestUnderARoughCoverAndTheMeanOnARoughLawn) {
+  const int radius = DtmOptions{}.roughRadius;  // the default neighbourhood: 4 cells
+  ASSERT_EQ(radius, 4);
   for (const auto& [sx, sy] : {std::pair{0.0, 0.0}, {0.2, -0.1}, {0.6, 0.3}}) {
     SCOPED_TRACE(concat("slope ", sx, ", ", sy));
     const PointCloud cloud = lawnAndCover(sx, sy);
@@ -115,13 +117,13 @@ TEST(Dtm, AdaptiveTakesTheLowestUnderARoughCoverAndTheMeanOnARoughLawn) {
         if (c >= 15) {  // cover: the lowest return, the plane; the mean lies 0.96 m up
           ASSERT_NEAR(dtm.at(c, r), truth, 2e-4) << c << "," << r;
           ASSERT_NEAR(mean.at(c, r), truth + 0.96, 2e-4);
-        } else if (c <= 12) {  // lawn 3+ cells from the cover: the mean (lowest is 0.25 under)
+        } else if (c < 15 - radius) {  // lawn beyond the neighbourhood: the mean (lowest 0.25 under)
           ASSERT_NEAR(dtm.at(c, r), truth, 2e-4) << c << "," << r;
-        } else {  // lawn within 2 cells of the cover: the neighbourhood is rough, the lowest
+        } else {  // lawn within `radius` cells of the cover: the neighbourhood is rough, the lowest
           ASSERT_NEAR(dtm.at(c, r), truth - 0.25 - 0.25 * std::fabs(sx - sy), 2e-4) << c;
         }
       }
-    EXPECT_EQ(stats.cellsLowest, std::size_t(15 * 30 + 2 * 30));  // the cover and 2 columns
+    EXPECT_EQ(stats.cellsLowest, std::size_t(15 * 30 + radius * 30));  // cover + `radius` columns
   }
 }
 

@@ -158,6 +158,10 @@ TEST(GroundStream, ClassesDtmAndHeightsEqualTheInMemoryResults) {
   for (DtmCellValue value : {DtmCellValue::Mean, DtmCellValue::Lowest, DtmCellValue::Adaptive}) {
     DtmOptions dopt;
     dopt.cellValue = value;
+    if (value == DtmCellValue::Adaptive) {  // a narrower rule than the default, so it fires here
+      dopt.roughRadius = 2;
+      dopt.coverShare = 0.3;
+    }
     DtmStats a, b;
     const RasterF memoryDtm = buildDtm(ground, dopt, nullptr, &a);
     const RasterF streamedDtm = buildDtmFromLas(dir / "ground.las", dopt, {}, &b, chunk);

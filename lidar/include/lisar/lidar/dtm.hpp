@@ -46,8 +46,11 @@ struct DtmOptions {
   double resolution = 1.0;  // cell size, metres
   DtmCellValue cellValue = DtmCellValue::Adaptive;
   double roughCover = 0.30;  // adaptive: residual RMS (metres) above which a cell is a cover
-  double coverShare = 0.30;  // adaptive: share of last/only returns not ground: a cover
-  int roughRadius = 2;       // adaptive: neighbourhood of (2r + 1)^2 cells (5 x 5 m at 1 m)
+  // 0.40 and 9 x 9 cells (session 3, measured on seven synthetic cities: 300 m seeds 1-6 and the
+  // 953 m city): 0.30 with 5 x 5 took rough lawns (SMRF rejects their upper tail) for a cover
+  // on the default 300 m city (open RMSE 0.19 m); the wider window averages the share.
+  double coverShare = 0.40;  // adaptive: share of last/only returns not ground: a cover
+  int roughRadius = 4;       // adaptive: neighbourhood of (2r + 1)^2 cells (9 x 9 m at 1 m)
   bool fillHoles = true;     // TIN interpolation of empty cells inside the hull
   int threads = 0;           // adaptive neighbourhood sums (0 = all cores; same result for any)
   // Classes that are ground when no mask is given: ground 2 and the bare-earth surfaces that
