@@ -69,6 +69,10 @@ lisar::DtmOptions parseVariant(const std::string& v) {
       if (b != std::string::npos) o.roughRadius = std::stoi(v.substr(b + 1));
       const auto c = b == std::string::npos ? b : v.find(':', b + 1);
       if (c != std::string::npos) o.coverShare = std::stod(v.substr(c + 1));
+      const auto d = c == std::string::npos ? c : v.find(':', c + 1);
+      if (d != std::string::npos) o.smoothRadius = std::stoi(v.substr(d + 1));
+      const auto e = d == std::string::npos ? d : v.find(':', d + 1);
+      if (e != std::string::npos) o.clampFilled = std::stoi(v.substr(e + 1)) != 0;
     }
   } else {
     std::fprintf(stderr, "bench_ground: bad --dtm-variant %s\n", v.c_str());
@@ -96,11 +100,13 @@ double negativeShare(const lisar::PointCloud& cloud, const lisar::RasterF& dtm,
 }
 
 std::string variantName(const lisar::DtmOptions& o) {
-  char b[64];
-  if (o.cellValue == lisar::DtmCellValue::Mean) return "mean";
-  if (o.cellValue == lisar::DtmCellValue::Lowest) return "lowest";
-  std::snprintf(b, sizeof b, "adaptive %.2f m or %.2f share, %dx%d", o.roughCover, o.coverShare,
-                2 * o.roughRadius + 1, 2 * o.roughRadius + 1);
+  char b[128];
+  const char* clamp = o.clampFilled ? "" : ", no clamp";
+  if (o.cellValue == lisar::DtmCellValue::Mean) return std::string("mean") + clamp;
+  if (o.cellValue == lisar::DtmCellValue::Lowest) return std::string("lowest") + clamp;
+  std::snprintf(b, sizeof b, "adaptive %.2f m or %.2f share, %dx%d, plane %dx%d%s", o.roughCover,
+                o.coverShare, 2 * o.roughRadius + 1, 2 * o.roughRadius + 1,
+                2 * o.smoothRadius + 1, 2 * o.smoothRadius + 1, clamp);
   return b;
 }
 

@@ -13,6 +13,7 @@ namespace {
 struct Opts {
   std::string in, out, crs, cellValue = "adaptive";
   bool noFill = false;
+  bool noClamp = false;
   lisar::DtmOptions dtm;
 };
 
@@ -46,7 +47,13 @@ lisar::tools::Action setup(CLI::App& sub) {
   sub.add_option("--rough-radius", o->dtm.roughRadius,
                  "adaptive: neighbourhood radius r in cells ((2 r + 1)^2 cells)")
       ->capture_default_str();
+  sub.add_option("--smooth-radius", o->dtm.smoothRadius,
+                 "adaptive: a cell that is no cover takes the least-squares plane of the ground "
+                 "points in the (2 s + 1)^2 cells around it at its centre (0 = the cell's mean)")
+      ->capture_default_str();
   sub.add_flag("--no-fill", o->noFill, "Leave cells without ground empty (no TIN filling)");
+  sub.add_flag("--no-clamp", o->noClamp,
+               "Keep the TIN value of a filled cell even above its lowest last/only return");
   sub.add_option("--crs", o->crs, "CRS when the file has none (EPSG:n or WKT)");
   return [o] {
     if (o->cellValue == "adaptive")
@@ -59,6 +66,7 @@ lisar::tools::Action setup(CLI::App& sub) {
       throw lisar::Error("dtm: --cell-value must be adaptive, mean or lowest (got '" +
                          o->cellValue + "')");
     o->dtm.fillHoles = !o->noFill;
+    o->dtm.clampFilled = !o->noClamp;
     lisar::ReadOptions read;
     if (!o->crs.empty()) read.crsOverride = lisar::Crs::fromUserString(o->crs);
     lisar::DtmStats stats;

@@ -1,6 +1,8 @@
 // DTM rasters: exact values on planes (cells and TIN-filled holes), mean vs lowest, nodata
 // outside the hull, units, georeference, and the files written.
 #include <cmath>
+#include <cstdint>
+#include <random>
 #include <string>
 #include <utility>
 
@@ -142,14 +144,17 @@ TEST(Dtm, AdaptiveCoverShareCountsLowLastReturnsThatAreNotGround) {
       cloud.z.push_back(cloud.z[i] + 0.02 + 0.4);
       cloud.classification.push_back(2);
     }
+  // The cell's own mean where no cover (the 3 x 3 plane would average the alternating cells).
+  DtmOptions base;
+  base.smoothRadius = 0;
   auto cellValue = [&](const PointCloud& c, int col, int row) {
-    return double(buildDtm(c, {}).at(col, row));
+    return double(buildDtm(c, base).at(col, row));
   };
   const double truth = 50.0 + 0.2 * 20.5 - 0.1 * (30 - 10 - 0.5);
   EXPECT_NEAR(cellValue(cloud, 20, 10), truth, 2e-4);  // lowest (share 4/6 > 0.3)
   // The same non-ground returns as roads (11), water (9) or noise (7) are no cover: the mean
   // (9 and 11 are ground by default: here the DTM takes class 2 only).
-  DtmOptions class2Only;
+  DtmOptions class2Only = base;
   class2Only.groundClasses = {2};
   for (std::uint8_t k : {7, 9, 11}) {
     PointCloud c = cloud;
@@ -167,7 +172,7 @@ TEST(Dtm, AdaptiveCoverShareCountsLowLastReturnsThatAreNotGround) {
     EXPECT_NEAR(cellValue(c, 20, 10), truth + 0.21, 2e-4);
   }
   // coverShare 1 switches the share test off.
-  DtmOptions noShare;
+  DtmOptions noShare = base;
   noShare.coverShare = 1.0;
   EXPECT_NEAR(buildDtm(cloud, noShare).at(20, 10), truth + 0.21, 2e-4);
   // Non-ground returns in cells without ground (a roof beside a lawn) do not count.
@@ -230,6 +235,93 @@ TEST(Dtm, AdaptiveOptionsAreChecked) {
   o = {};
   o.roughRadius = -1;
   EXPECT_EQ(errorOf(cloud, o), "dtm: rough-cover radius must be 0..50 cells (got -1)");
+  o = {};
+  o.smoothRadius = 51;
+  EXPECT_EQ(errorOf(cloud, o), "dtm: smoothing radius must be 0..50 cells (got 51)");
+}
+
+TEST(Dtm, NeighbourhoodPlaneCutsGroundNoiseAndKeepsSlopesExactly) {
+  // A tilted plane, 16 points a cell at random positions, z noise of sigma 0.2 m (under the
+  // 0.30 m cover threshold: no cover). The cell mean errs by sigma / 4 = 0.05 m RMS; the 3 x 3
+  // plane at the centre by about sigma / sqrt(144) = 0.017 m. Without noise both are exact,
+  // edge and corner cells (truncated neighbourhoods) included.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.2);
+  for (const double sigma : {0.0, 0.2}) {
+    SCOPED_TRACE(concat("sigma ", sigma));
+    PointCloud cloud;
+    for (int r = 0; r < 40; ++r)
+      for (int c = 0; c < 40; ++c)
+        for (int k = 0; k < 16; ++k) {
+          const double x = c + u(rng), y = r + u(rng);
+          cloud.x.push_back(x), cloud.y.push_back(y);
+          cloud.z.push_back(plane(x, y) + (sigma > 0 ? noise(rng) : 0.0));
+          cloud.classification.push_back(2);
+        }
+    DtmOptions meanOnly;
+    meanOnly.smoothRadius = 0;
+    const RasterF smooth = buildDtm(cloud, {}), mean = buildDtm(cloud, meanOnly);
+    ASSERT_EQ(smooth.cols, 40);
+    ASSERT_EQ(smooth.rows, 40);
+    double sumSmooth = 0, sumMean = 0;
+    int cells = 0;
+    for (int r = 0; r < smooth.rows; ++r)
+      for (int c = 0; c < smooth.cols; ++c) {
+        ASSERT_FALSE(mean.isNodata(mean.at(c, r)));
+        const double truth = plane(c + 0.5, smooth.transform.t[3] - r - 0.5);
+        if (sigma == 0) {
+          ASSERT_NEAR(smooth.at(c, r), truth, 1e-4) << c << "," << r;
+        } else {
+          sumSmooth += std::pow(smooth.at(c, r) - truth, 2);
+          sumMean += std::pow(mean.at(c, r) - truth, 2);
+          ++cells;
+        }
+      }
+    if (sigma > 0) {
+      const double rmsSmooth = std::sqrt(sumSmooth / cells), rmsMean = std::sqrt(sumMean / cells);
+      EXPECT_NEAR(rmsMean, 0.05, 0.005);
+      EXPECT_LT(rmsSmooth, 0.025);
+      EXPECT_GT(rmsSmooth, 0.012);
+    }
+  }
+}
+
+TEST(Dtm, AFilledCellIsNoHigherThanItsLowestLastReturn) {
+  // Ground at z = 50 west of x = 10 and east of x = 30 (a 40 x 10 m strip): the TIN fills the
+  // gap at 50. In the gap, one only return (class 3) per cell at 49.6 + 0.01 col: the ground
+  // cannot lie above it, so those cells take it. A first return of two at 49 and noise (class
+  // 7) at 40 do not count; with clampFilled off the cells keep the TIN's 50.
+  PointCloud cloud;
+  auto add = [&](double x, double y, double z, std::uint8_t cls, std::uint8_t ret,
+                 std::uint8_t of) {
+    cloud.x.push_back(x), cloud.y.push_back(y), cloud.z.push_back(z);
+    cloud.classification.push_back(cls);
+    cloud.returnNumber.push_back(ret), cloud.numberOfReturns.push_back(of);
+  };
+  for (int r = 0; r < 10; ++r)
+    for (int c = 0; c < 40; ++c) {
+      const double x = c + 0.5, y = r + 0.5;
+      if (c < 10 || c >= 30) {
+        for (int k = 0; k < 4; ++k) add(x - 0.25 + 0.5 * (k % 2), y - 0.25 + 0.5 * (k / 2), 50, 2, 1, 1);
+      } else {
+        add(x, y, 49.6 + 0.01 * c, 3, 1, 1);
+        add(x + 0.1, y, 49.0, 4, 1, 2);
+        if (c == 20) add(x - 0.1, y, 40.0, 7, 1, 1);
+      }
+    }
+  DtmStats stats;
+  const RasterF dtm = buildDtm(cloud, {}, nullptr, &stats);
+  DtmOptions noClamp;
+  noClamp.clampFilled = false;
+  const RasterF tin = buildDtm(cloud, noClamp);
+  for (int r = 0; r < 10; ++r)
+    for (int c = 10; c < 30; ++c) {
+      ASSERT_NEAR(dtm.at(c, r), 49.6 + 0.01 * c, 1e-4) << c << "," << r;
+      ASSERT_NEAR(tin.at(c, r), 50.0, 1e-4) << c << "," << r;
+    }
+  EXPECT_EQ(stats.cellsClamped, 200u);
+  EXPECT_EQ(stats.cellsFilled, 200u);
 }
 
 TEST(Dtm, NodataOutsideTheConvexHullOfTheGround) {

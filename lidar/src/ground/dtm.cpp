@@ -26,6 +26,9 @@ void checkResolution(const DtmOptions& options) {
     if (options.roughRadius < 0 || options.roughRadius > 50)
       throw Error(
           concat("dtm: rough-cover radius must be 0..50 cells (got ", options.roughRadius, ")"));
+    if (options.smoothRadius < 0 || options.smoothRadius > 50)
+      throw Error(
+          concat("dtm: smoothing radius must be 0..50 cells (got ", options.smoothRadius, ")"));
   }
 }
 
@@ -69,6 +72,7 @@ class DtmAccumulator {
         value_(value),
         sum_(std::size_t(grid.cols) * grid.rows, 0.0),
         low_(sum_.size(), 0.0),
+        lowOther_(sum_.size(), INFINITY),
         count_(sum_.size(), 0) {
     if (value_ == DtmCellValue::Adaptive) cover_.assign(sum_.size(), CoverCell{});
   }
@@ -82,6 +86,10 @@ class DtmAccumulator {
       if (!finitePoint(c, i)) continue;
       const bool isGround = ground(i);
       if (!isGround) {
+        if (lastOrOnly(c, i) && !noise(c, i)) {
+          double& low = lowOther_[cellOf(c, i)];
+          low = std::min(low, c.z[i]);
+        }
         if (adaptive && coverCandidate(c, i)) {
           CoverCell& e = cover_[cellOf(c, i)];
           ++e.last, ++e.rejected;
@@ -118,18 +126,35 @@ class DtmAccumulator {
     s.groundPoints = groundPoints;
     s.verticalUnits = crs.verticalUnits();
     std::vector<std::uint8_t> rough;
-    if (value_ == DtmCellValue::Adaptive)
+    std::vector<double> plane;
+    if (value_ == DtmCellValue::Adaptive) {
       rough = roughCells(options.roughCover / crs.verticalToMetre(), options.coverShare,
                          options.roughRadius, options.threads);
+      if (options.smoothRadius > 0) plane = planeCells(options.smoothRadius, options.threads);
+    }
     for (std::size_t k = 0; k < dtm.values.size(); ++k)
       if (count_[k]) {
         const bool lowest =
             value_ == DtmCellValue::Lowest || (value_ == DtmCellValue::Adaptive && rough[k]);
-        dtm.values[k] = float(lowest ? low_[k] : sum_[k] / count_[k]);
+        const double mean = plane.empty() || !std::isfinite(plane[k]) ? sum_[k] / count_[k]
+                                                                      : plane[k];
+        dtm.values[k] = float(lowest ? low_[k] : mean);
         s.cellsLowest += value_ == DtmCellValue::Adaptive && lowest;
         ++s.cellsWithGround;
       }
-    if (options.fillHoles) s.cellsFilled = fillHolesTin(dtm);
+    if (options.fillHoles) {
+      s.cellsFilled = fillHolesTin(dtm);
+      // The ground cannot lie above a last or only return: a filled cell (no ground point)
+      // is at most its lowest such return of another class (noise 7 and 18 aside). A TIN chord
+      // across a trough under a field, a car park or a low cover otherwise lies above the
+      // returns there, and their heights above ground come out negative.
+      if (options.clampFilled)
+        for (std::size_t k = 0; k < dtm.values.size(); ++k)
+          if (!count_[k] && !dtm.isNodata(dtm.values[k]) && lowOther_[k] < dtm.values[k]) {
+            dtm.values[k] = float(lowOther_[k]);
+            ++s.cellsClamped;
+          }
+    }
     s.cellsNodata = dtm.values.size() - s.cellsWithGround - s.cellsFilled;
     if (stats) *stats = s;
     return dtm;
@@ -140,11 +165,16 @@ class DtmAccumulator {
   // 11 road surface): the returns whose share the filter rejected measures a cover. Without
   // return information (PCD) every point is one.
   static bool coverCandidate(const PointCloud& c, std::size_t i) {
-    if (c.hasReturns() && c.returnNumber[i] != 0 && c.returnNumber[i] < c.numberOfReturns[i])
-      return false;
+    if (!lastOrOnly(c, i)) return false;
     if (!c.hasClassification()) return true;
     const int k = c.classification[i];
     return k != 7 && k != 18 && k != 9 && k != 11;
+  }
+  static bool lastOrOnly(const PointCloud& c, std::size_t i) {
+    return !(c.hasReturns() && c.returnNumber[i] != 0 && c.returnNumber[i] < c.numberOfReturns[i]);
+  }
+  static bool noise(const PointCloud& c, std::size_t i) {
+    return c.hasClassification() && (c.classification[i] == 7 || c.classification[i] == 18);
   }
   std::size_t cellOf(const PointCloud& c, std::size_t i) const {
     const int col = std::clamp(int((c.x[i] - g_.originX) / g_.cell), 0, g_.cols - 1);
@@ -152,19 +182,18 @@ class DtmAccumulator {
     return std::size_t(row) * g_.cols + col;
   }
 
-  // 1 where, over the neighbourhood, the ground points' residual RMS about their least-squares
-  // plane exceeds `threshold` (native z units), or the share of the cover candidates that are
-  // not ground exceeds `share`. Box sums: along rows, then along columns (each sum
-  // over the same cells in the same order whatever the grid's extent beyond them).
-  std::vector<std::uint8_t> roughCells(double threshold, double share, int radius,
-                                       int threads) const {
+  // Per cell: the 9 moments of its ground points, their count, and (cells with ground only: a
+  // roof without ground beside a lawn is no cover over it) the cover candidates and the
+  // rejected ones.
+  static constexpr int kSums = kMoments + 3;
+  using Sums = std::array<double, kSums>;
+
+  // f(k, sums) for every cell k with ground, the sums over its (2 radius + 1)^2 neighbourhood.
+  // Box sums along rows, then along columns, in bands of rows: each sum adds the same cells in
+  // the same order whatever the band, the thread count or the grid's extent beyond them.
+  template <class F>
+  void forEachNeighbourhood(int radius, int threads, F&& f) const {
     const int cols = g_.cols, rows = g_.rows;
-    const std::size_t cells = sum_.size();
-    std::vector<std::uint8_t> rough(cells, 0);
-    // Per cell: the 9 moments, the ground count, and (cells with ground only: a roof without
-    // ground beside a lawn is no cover over it) the cover candidates and the rejected ones.
-    constexpr int kSums = kMoments + 3;
-    using Sums = std::array<double, kSums>;
     auto cellSums = [&](std::size_t k) {
       Sums v{};
       if (!count_[k]) return v;
@@ -173,8 +202,6 @@ class DtmAccumulator {
       v[kMoments] = count_[k], v[kMoments + 1] = e.last, v[kMoments + 2] = e.rejected;
       return v;
     };
-    // Bands of rows: the sums along each row of the band and its `radius` rows of halo, then
-    // along the columns; each sum adds the same cells in the same order for any band or thread.
     constexpr int kBand = 32;
     const int bands = (rows + kBand - 1) / kBand;
     synth::parallelRows(bands, threads, [&](int band) {
@@ -199,39 +226,77 @@ class DtmAccumulator {
             const Sums& v = along[std::size_t(j - h0) * cols + c];
             for (int q = 0; q < kSums; ++q) t[q] += v[q];
           }
-          const double n = t[kMoments], nLast = t[kMoments + 1], nRejected = t[kMoments + 2];
-          if (nLast >= double(kDtmRoughMinPoints) && nRejected > share * nLast) {
-            rough[k] = 1;
-            continue;
-          }
-          if (n < double(kDtmRoughMinPoints)) continue;
-          const double w = 1.0 / n;
-          const double mx = t[0] * w, my = t[1] * w, mz = t[2] * w;
-          const double cxx = t[3] * w - mx * mx, cxy = t[4] * w - mx * my;
-          const double cyy = t[5] * w - my * my, cxz = t[6] * w - mx * mz;
-          const double cyz = t[7] * w - my * mz, czz = t[8] * w - mz * mz;
-          // Plane z = mz + a (X - mx) + b (Y - my); degenerate positions (all on a line): the
-          // slope along the line only.
-          double residual = czz;
-          const double det = cxx * cyy - cxy * cxy;
-          if (det > 1e-9 * std::max(1e-12, cxx * cyy)) {
-            const double a = (cxz * cyy - cyz * cxy) / det, b = (cyz * cxx - cxz * cxy) / det;
-            residual = czz - a * cxz - b * cyz;
-          } else if (cxx + cyy > 1e-12) {
-            const double cx = cxx > cyy ? cxx : cyy, cz = cxx > cyy ? cxz : cyz;
-            residual = czz - cz * cz / cx;
-          }
-          // Unbiased for the three plane parameters.
-          const double variance = std::max(0.0, residual) * n / (n - 3);
-          rough[k] = variance > threshold * threshold;
+          f(k, t);
         }
     });
+  }
+
+  // The least-squares plane z = mz + a (X - mx) + b (Y - my) of the points summed in t; false
+  // when their positions are degenerate (all on a line or a point), then a = b = 0 unless they
+  // lie along a line (the slope along it). residual: the mean squared residual.
+  static bool fitPlane(const Sums& t, double& mx, double& my, double& mz, double& a, double& b,
+                       double& residual) {
+    const double w = 1.0 / t[kMoments];
+    mx = t[0] * w, my = t[1] * w, mz = t[2] * w;
+    const double cxx = t[3] * w - mx * mx, cxy = t[4] * w - mx * my;
+    const double cyy = t[5] * w - my * my, cxz = t[6] * w - mx * mz;
+    const double cyz = t[7] * w - my * mz, czz = t[8] * w - mz * mz;
+    a = b = 0;
+    residual = czz;
+    const double det = cxx * cyy - cxy * cxy;
+    if (det > 1e-9 * std::max(1e-12, cxx * cyy)) {
+      a = (cxz * cyy - cyz * cxy) / det, b = (cyz * cxx - cxz * cxy) / det;
+      residual = czz - a * cxz - b * cyz;
+      return true;
+    }
+    if (cxx + cyy > 1e-12) {
+      const double cx = cxx > cyy ? cxx : cyy, cz = cxx > cyy ? cxz : cyz;
+      residual = czz - cz * cz / cx;
+    }
+    return false;
+  }
+
+  // 1 where, over the neighbourhood, the ground points' residual RMS about their least-squares
+  // plane exceeds `threshold` (native z units), or the share of the cover candidates that are
+  // not ground exceeds `share`.
+  std::vector<std::uint8_t> roughCells(double threshold, double share, int radius,
+                                       int threads) const {
+    std::vector<std::uint8_t> rough(sum_.size(), 0);
+    forEachNeighbourhood(radius, threads, [&](std::size_t k, const Sums& t) {
+      const double n = t[kMoments], nLast = t[kMoments + 1], nRejected = t[kMoments + 2];
+      if (nLast >= double(kDtmRoughMinPoints) && nRejected > share * nLast) {
+        rough[k] = 1;
+        return;
+      }
+      if (n < double(kDtmRoughMinPoints)) return;
+      double mx, my, mz, a, b, residual;
+      fitPlane(t, mx, my, mz, a, b, residual);
+      // Unbiased for the three plane parameters.
+      const double variance = std::max(0.0, residual) * n / (n - 3);
+      rough[k] = variance > threshold * threshold;
+    });
     return rough;
+  }
+
+  // The least-squares plane of the ground points over the neighbourhood, at the cell's centre
+  // (NaN where there are fewer than kDtmRoughMinPoints or their positions are degenerate).
+  std::vector<double> planeCells(int radius, int threads) const {
+    std::vector<double> plane(sum_.size(), NAN);
+    forEachNeighbourhood(radius, threads, [&](std::size_t k, const Sums& t) {
+      if (t[kMoments] < double(kDtmRoughMinPoints)) return;
+      double mx, my, mz, a, b, residual;
+      if (!fitPlane(t, mx, my, mz, a, b, residual)) return;
+      const double X = double(k % std::size_t(g_.cols)) + 0.5;
+      const double Y = double(k / std::size_t(g_.cols)) + 0.5;
+      plane[k] = mz + a * (X - mx) + b * (Y - my);
+    });
+    return plane;
   }
 
   DtmGrid g_;
   DtmCellValue value_;
   std::vector<double> sum_, low_;
+  std::vector<double> lowOther_;  // lowest last/only return that is not ground (nor noise)
   std::vector<std::uint32_t> count_;
   // Adaptive only: per cell the moments of its ground points and the counts of its cover
   // candidates (last/only returns) and of those not ground.

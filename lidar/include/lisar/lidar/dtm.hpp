@@ -46,12 +46,19 @@ struct DtmOptions {
   double resolution = 1.0;  // cell size, metres
   DtmCellValue cellValue = DtmCellValue::Adaptive;
   double roughCover = 0.30;  // adaptive: residual RMS (metres) above which a cell is a cover
-  // 0.40 and 9 x 9 cells (session 3, measured on seven synthetic cities: 300 m seeds 1-6 and the
-  // 953 m city): 0.30 with 5 x 5 took rough lawns (SMRF rejects their upper tail) for a cover
-  // on the default 300 m city (open RMSE 0.19 m); the wider window averages the share.
-  double coverShare = 0.40;  // adaptive: share of last/only returns not ground: a cover
+  // 0.35 and 9 x 9 cells (session 3, measured on seven synthetic cities: 300 m seeds 1-6 and the
+  // 953 m city, with the 3 x 3 plane below): 0.30 with 5 x 5 took rough lawns (SMRF rejects
+  // their upper tail) for a cover on the default 300 m city (open RMSE 0.19 m); the wider window
+  // averages the share.
+  double coverShare = 0.35;  // adaptive: share of last/only returns not ground: a cover
   int roughRadius = 4;       // adaptive: neighbourhood of (2r + 1)^2 cells (9 x 9 m at 1 m)
+  // adaptive: a cell that is no cover takes the least-squares plane of the ground points over
+  // its (2 s + 1)^2 neighbourhood at its centre (0 = the cell's mean): the terrain without the
+  // micro-relief a 1 m mean follows (a lawn's 0.1-0.3 m roughness is what `lisar roughness`
+  // measures on top of the DTM); slopes are kept exactly.
+  int smoothRadius = 1;
   bool fillHoles = true;     // TIN interpolation of empty cells inside the hull
+  bool clampFilled = true;   // a filled cell is at most its lowest last/only non-ground return
   int threads = 0;           // adaptive neighbourhood sums (0 = all cores; same result for any)
   // Classes that are ground when no mask is given: ground 2 and the bare-earth surfaces that
   // have their own ASPRS class, water 9 and road surface 11 (as lidR's rasterize_terrain takes
@@ -65,6 +72,7 @@ struct DtmStats {
   std::size_t cellsFilled = 0;  // by the TIN
   std::size_t cellsNodata = 0;
   std::size_t cellsLowest = 0;  // adaptive: cells that took the lowest point (rough cover)
+  std::size_t cellsClamped = 0;  // filled cells lowered to a return (clampFilled)
   std::string verticalUnits;  // the cloud's z unit ("metre", "foot", ...)
 };
 
