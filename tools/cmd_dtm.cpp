@@ -19,9 +19,9 @@ struct Opts {
 
 lisar::tools::Action setup(CLI::App& sub) {
   auto o = std::make_shared<Opts>();
-  sub.add_option("input", o->in, "Point cloud with ground classified (see --ground-classes)")->required();
-  sub.add_option("-o,--output", o->out, "DTM raster: .tif (GeoTIFF) or .exr (float32)")
+  sub.add_option("input", o->in, "Point cloud with ground classified (see --ground-classes)")
       ->required();
+  sub.add_option("-o,--output", o->out, "DTM raster: .tif (GeoTIFF) or .exr (float32)")->required();
   sub.add_option("--resolution", o->dtm.resolution, "Cell size in metres")->capture_default_str();
   sub.add_option("--ground-classes", o->dtm.groundClasses,
                  "Classes taken as ground: 2 and the bare-earth surfaces water 9 and road "
@@ -29,8 +29,9 @@ lisar::tools::Action setup(CLI::App& sub) {
       ->delimiter(',')
       ->capture_default_str();
   sub.add_option("--cell-value", o->cellValue,
-                 "adaptive, mean or lowest of the ground points in a cell. adaptive: the mean, "
-                 "but the lowest where the cell is under a vegetation cover: in the "
+                 "adaptive, mean or lowest of the ground points in a cell. adaptive: their "
+                 "least-squares plane over the cells of --smooth-radius (the mean with 0), "
+                 "but the lowest point where the cell is under a vegetation cover: in the "
                  "(2 r + 1)^2 cells around it the ground points scatter more than "
                  "--rough-cover m RMS about their plane, or more than --cover-share of the "
                  "last/only returns are not ground (not counting classes 7, 9, 11, 18 nor "

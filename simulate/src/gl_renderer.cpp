@@ -1128,6 +1128,25 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
             }
           });
     };
+    // The faces of a pass that `keep(q)` keeps (primitive -> face, and their 3 indices each),
+    // uploaded as that pass's index buffer.
+    auto uploadKept = [&](const std::vector<std::uint32_t>& faces,
+                          const std::vector<std::uint32_t>& idx,
+                          std::vector<std::uint32_t>& keptFace, std::vector<std::uint32_t>& keptIdx,
+                          GLuint buffer, auto&& keep) {
+      keptFace.clear();
+      keptIdx.clear();
+      for (std::size_t q = 0; q < faces.size(); ++q) {
+        if (!keep(q)) continue;
+        keptFace.push_back(faces[q]);
+        keptIdx.insert(keptIdx.end(), idx.begin() + 3 * std::ptrdiff_t(q),
+                       idx.begin() + 3 * std::ptrdiff_t(q + 1));
+      }
+      gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffer);
+      gl.BufferData(GL_ELEMENT_ARRAY_BUFFER,
+                    static_cast<GLsizeiptr>(keptIdx.size() * sizeof(std::uint32_t)), keptIdx.data(),
+                    GL_STREAM_DRAW);
+    };
     std::optional<detail::Background> cullJob;
     if (mirror) cullJob.emplace(threads > 1, cullMirrored);
     std::optional<detail::Background> peelJob;
@@ -1141,19 +1160,11 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       const std::size_t n = std::size_t(tw) * std::size_t(th);
       for (std::size_t i = 0; i < n; ++i)
         if (visibleIds[i]) ++acc_.seen[visibleIds[i] - 1];
-      acc_.peelIdx.clear();
-      acc_.peelFace.clear();
-      for (std::size_t q = 0; q < scene.frontFace.size(); ++q) {
-        const std::uint32_t vi = scene.frontVisible[q];
-        if (options_.cull && counts[vi] > 0 && acc_.seen[vi] == counts[vi]) continue;
-        acc_.peelFace.push_back(scene.frontFace[q]);
-        acc_.peelIdx.insert(acc_.peelIdx.end(), scene.frontIdx.begin() + 3 * std::ptrdiff_t(q),
-                            scene.frontIdx.begin() + 3 * std::ptrdiff_t(q + 1));
-      }
-      gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[2]);
-      gl.BufferData(GL_ELEMENT_ARRAY_BUFFER,
-                    static_cast<GLsizeiptr>(acc_.peelIdx.size() * sizeof(std::uint32_t)),
-                    acc_.peelIdx.data(), GL_STREAM_DRAW);
+      uploadKept(scene.frontFace, scene.frontIdx, acc_.peelFace, acc_.peelIdx, buffers[2],
+                 [&](std::size_t q) {
+                   const std::uint32_t vi = scene.frontVisible[q];
+                   return !(options_.cull && counts[vi] > 0 && acc_.seen[vi] == counts[vi]);
+                 });
       stats.cullS += seconds(q0, Clock::now());
       stats.shadowTriangles += acc_.peelFace.size();
       pass(1, 1, false);
@@ -1162,18 +1173,8 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     if (mirror) {
       const auto q0 = Clock::now();
       cullJob->join();
-      acc_.mirrorIdx.clear();
-      acc_.mirrorFace.clear();
-      for (std::size_t q = 0; q < scene.doubleFace.size(); ++q) {
-        if (options_.cull && !acc_.mirrorKeep[q]) continue;
-        acc_.mirrorFace.push_back(scene.doubleFace[q]);
-        acc_.mirrorIdx.insert(acc_.mirrorIdx.end(), scene.doubleIdx.begin() + 3 * std::ptrdiff_t(q),
-                              scene.doubleIdx.begin() + 3 * std::ptrdiff_t(q + 1));
-      }
-      gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffers[3]);
-      gl.BufferData(GL_ELEMENT_ARRAY_BUFFER,
-                    static_cast<GLsizeiptr>(acc_.mirrorIdx.size() * sizeof(std::uint32_t)),
-                    acc_.mirrorIdx.data(), GL_STREAM_DRAW);
+      uploadKept(scene.doubleFace, scene.doubleIdx, acc_.mirrorFace, acc_.mirrorIdx, buffers[3],
+                 [&](std::size_t q) { return !options_.cull || acc_.mirrorKeep[q] != 0; });
       stats.cullS += seconds(q0, Clock::now());
       stats.mirrorTriangles += acc_.mirrorFace.size();
       pass(1, 0, true);

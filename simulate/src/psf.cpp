@@ -36,42 +36,48 @@ void applyPsf(int rows, int cols, const std::vector<float>& reference,
   const auto wa0 = psfWeights(o.azimuthResolutionPx, o.halfWidth, o.hamming);
   const auto wr0 = psfWeights(o.rangeResolutionPx, o.halfWidth, o.hamming);
   const int h = o.halfWidth;
-  std::vector<double> waShifted, wrShifted;
+  std::vector<std::vector<double>> out;
   for (std::vector<float>* layer : layers) {
     LISAR_CHECK(layer->size() == n);
-    std::vector<double> out(layer->begin(), layer->end());
-    for (int r = 0; r < rows; ++r)
-      for (int c = 0; c < cols; ++c) {
-        const std::size_t i = std::size_t(r) * cols + c;
-        if (!(reference[i] > o.threshold)) continue;
-        const std::vector<double>*wa = &wa0, *wr = &wr0;
-        if (azimuthOffset) {
-          const double fa = (*azimuthOffset)[i], fr = (*rangeOffset)[i];
-          if (fa != 0) {
-            waShifted = psfWeights(o.azimuthResolutionPx, h, o.hamming, fa);
-            wa = &waShifted;
-          }
-          if (fr != 0) {
-            wrShifted = psfWeights(o.rangeResolutionPx, h, o.hamming, fr);
-            wr = &wrShifted;
-          }
+    out.emplace_back(layer->begin(), layer->end());
+  }
+  std::vector<double> waShifted, wrShifted;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const std::size_t i = std::size_t(r) * cols + c;
+      if (!(reference[i] > o.threshold)) continue;
+      // The pixel's response, once for all layers.
+      const std::vector<double>*wa = &wa0, *wr = &wr0;
+      if (azimuthOffset) {
+        const double fa = (*azimuthOffset)[i], fr = (*rangeOffset)[i];
+        if (fa != 0) {
+          waShifted = psfWeights(o.azimuthResolutionPx, h, o.hamming, fa);
+          wa = &waShifted;
         }
-        // Weights falling outside the image are renormalised away: energy stays in the image.
-        double inside = 0;
+        if (fr != 0) {
+          wrShifted = psfWeights(o.rangeResolutionPx, h, o.hamming, fr);
+          wr = &wrShifted;
+        }
+      }
+      // Weights falling outside the image are renormalised away: energy stays in the image.
+      double inside = 0;
+      for (int dy = -h; dy <= h; ++dy)
+        for (int dx = -h; dx <= h; ++dx)
+          if (r + dy >= 0 && r + dy < rows && c + dx >= 0 && c + dx < cols)
+            inside += (*wa)[dy + h] * (*wr)[dx + h];
+      for (std::size_t l = 0; l < layers.size(); ++l) {
+        const double v = (*layers[l])[i];
+        std::vector<double>& spread = out[l];
+        spread[i] -= v;
         for (int dy = -h; dy <= h; ++dy)
           for (int dx = -h; dx <= h; ++dx)
             if (r + dy >= 0 && r + dy < rows && c + dx >= 0 && c + dx < cols)
-              inside += (*wa)[dy + h] * (*wr)[dx + h];
-        const double v = (*layer)[i];
-        out[i] -= v;
-        for (int dy = -h; dy <= h; ++dy)
-          for (int dx = -h; dx <= h; ++dx)
-            if (r + dy >= 0 && r + dy < rows && c + dx >= 0 && c + dx < cols)
-              out[std::size_t(r + dy) * cols + c + dx] +=
+              spread[std::size_t(r + dy) * cols + c + dx] +=
                   v * (*wa)[dy + h] * (*wr)[dx + h] / inside;
       }
-    for (std::size_t i = 0; i < n; ++i) (*layer)[i] = static_cast<float>(out[i]);
-  }
+    }
+  for (std::size_t l = 0; l < layers.size(); ++l)
+    for (std::size_t i = 0; i < n; ++i) (*layers[l])[i] = static_cast<float>(out[l][i]);
 }
 
 }  // namespace lisar

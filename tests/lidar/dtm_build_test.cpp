@@ -238,6 +238,8 @@ TEST(Dtm, AdaptiveOptionsAreChecked) {
   o = {};
   o.smoothRadius = 51;
   EXPECT_EQ(errorOf(cloud, o), "dtm: smoothing radius must be 0..50 cells (got 51)");
+  o.cellValue = DtmCellValue::Mean;  // checked where the mode does not use it, too
+  EXPECT_EQ(errorOf(cloud, o), "dtm: smoothing radius must be 0..50 cells (got 51)");
 }
 
 TEST(Dtm, NeighbourhoodPlaneCutsGroundNoiseAndKeepsSlopesExactly) {

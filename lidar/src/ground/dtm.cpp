@@ -17,19 +17,18 @@ namespace {
 void checkResolution(const DtmOptions& options) {
   if (!(options.resolution > 0) || !std::isfinite(options.resolution))
     throw Error(concat("dtm: resolution must be > 0 (got ", options.resolution, ")"));
-  if (options.cellValue == DtmCellValue::Adaptive) {
-    if (!(options.roughCover > 0) || !std::isfinite(options.roughCover))
-      throw Error(
-          concat("dtm: rough-cover threshold must be > 0 m (got ", options.roughCover, ")"));
-    if (!(options.coverShare > 0 && options.coverShare <= 1))
-      throw Error(concat("dtm: cover share must be in (0, 1] (got ", options.coverShare, ")"));
-    if (options.roughRadius < 0 || options.roughRadius > 50)
-      throw Error(
-          concat("dtm: rough-cover radius must be 0..50 cells (got ", options.roughRadius, ")"));
-    if (options.smoothRadius < 0 || options.smoothRadius > 50)
-      throw Error(
-          concat("dtm: smoothing radius must be 0..50 cells (got ", options.smoothRadius, ")"));
-  }
+  // The adaptive rule's numbers are checked in every mode: a bad value is an error even where
+  // the mode does not use it.
+  if (!(options.roughCover > 0) || !std::isfinite(options.roughCover))
+    throw Error(concat("dtm: rough-cover threshold must be > 0 m (got ", options.roughCover, ")"));
+  if (!(options.coverShare > 0 && options.coverShare <= 1))
+    throw Error(concat("dtm: cover share must be in (0, 1] (got ", options.coverShare, ")"));
+  if (options.roughRadius < 0 || options.roughRadius > 50)
+    throw Error(
+        concat("dtm: rough-cover radius must be 0..50 cells (got ", options.roughRadius, ")"));
+  if (options.smoothRadius < 0 || options.smoothRadius > 50)
+    throw Error(
+        concat("dtm: smoothing radius must be 0..50 cells (got ", options.smoothRadius, ")"));
 }
 
 bool finitePoint(const PointCloud& c, std::size_t i) {
@@ -87,12 +86,9 @@ class DtmAccumulator {
       const bool isGround = ground(i);
       if (!isGround) {
         if (lastOrOnly(c, i) && !noise(c, i)) {
-          double& low = lowOther_[cellOf(c, i)];
-          low = std::min(low, c.z[i]);
-        }
-        if (adaptive && coverCandidate(c, i)) {
-          CoverCell& e = cover_[cellOf(c, i)];
-          ++e.last, ++e.rejected;
+          const std::size_t k = cellOf(c, i);
+          lowOther_[k] = std::min(lowOther_[k], c.z[i]);
+          if (adaptive && coverCandidate(c, i)) ++cover_[k].last, ++cover_[k].rejected;
         }
         continue;
       }
@@ -136,8 +132,8 @@ class DtmAccumulator {
       if (count_[k]) {
         const bool lowest =
             value_ == DtmCellValue::Lowest || (value_ == DtmCellValue::Adaptive && rough[k]);
-        const double mean = plane.empty() || !std::isfinite(plane[k]) ? sum_[k] / count_[k]
-                                                                      : plane[k];
+        const double mean =
+            plane.empty() || !std::isfinite(plane[k]) ? sum_[k] / count_[k] : plane[k];
         dtm.values[k] = float(lowest ? low_[k] : mean);
         s.cellsLowest += value_ == DtmCellValue::Adaptive && lowest;
         ++s.cellsWithGround;
@@ -315,8 +311,8 @@ std::string classList(const std::vector<int>& classes) {
 }
 
 [[noreturn]] void noGround(const DtmOptions& options) {
-  throw Error(concat("dtm: the cloud has no ground points (class ", classList(options.groundClasses),
-                     "); classify it first with `lisar ground`"));
+  throw Error(concat("dtm: the cloud has no ground points (class ",
+                     classList(options.groundClasses), "); classify it first with `lisar ground`"));
 }
 
 // The classes that are ground for the DTM, as a lookup table.

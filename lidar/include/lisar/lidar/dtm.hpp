@@ -7,22 +7,27 @@
 // Cell value: ADAPTIVE (default, below), the MEAN z of the ground points in the cell (averages
 // the LiDAR noise) or the LOWEST.
 //
-// Adaptive: a cell takes the MEAN of its ground points where they scatter like a ground surface,
-// and the LOWEST where they scatter like a vegetation cover (the standard lower envelope for
-// vegetated cells). The test: the residual RMS of all ground points in the (2 roughRadius + 1)^2
-// cells around the cell about their least-squares plane (so slopes and terrain curvature at the
-// neighbourhood's scale do not count) exceeds `roughCover` metres (converted with
-// Crs::verticalToMetre()). 0.30 m: a ground surface (asphalt, soil, lawn, forest floor) has at
-// most ~0.3 m RMS roughness at 1-5 m scales, while a crop or meadow accepted by the filter
-// (SMRF's elevation threshold grows with the window, so a wide raised field passes as terrain)
-// scatters more; the mean of a cover sits inside it and half its points fall below the DTM, the
-// lowest return is the best estimate of the ground under it. Fewer than kDtmRoughMinPoints points
-// in the neighbourhood: the mean. Measured in docs/notes/issue-4.md (bench_ground).
+// Adaptive: a cell takes the least-squares PLANE of the ground points of its (2 smoothRadius +
+// 1)^2 neighbourhood at its centre (the MEAN with smoothRadius 0) where they scatter like a
+// ground surface, and the LOWEST where they scatter like a vegetation cover (the standard lower
+// envelope for vegetated cells). A cover, over the (2 roughRadius + 1)^2 cells around the cell:
+// the residual RMS of the ground points about their least-squares plane (so slopes and terrain
+// curvature at the neighbourhood's scale do not count) exceeds `roughCover` metres (converted
+// with Crs::verticalToMetre()), or more than `coverShare` of the last/only returns (cells with
+// ground only; noise, water and road classes not counted) are not ground. 0.30 m: a ground
+// surface (asphalt, soil, lawn, forest floor) has at most ~0.3 m RMS roughness at 1-5 m scales,
+// while a crop or meadow accepted by the filter (SMRF's elevation threshold grows with the
+// window, so a wide raised field passes as terrain) scatters more, or the filter rejects much of
+// it; the mean of a cover sits inside it and half its points fall below the DTM, the lowest
+// return is the best estimate of the ground under it. Fewer than kDtmRoughMinPoints points in
+// the neighbourhood: the cell's mean. Measured in docs/notes/issue-4.md (bench_ground).
 // Empty cells inside the convex hull of the cells with ground are filled by linear
 // interpolation in a CGAL Delaunay triangulation (TIN) of the cell centres that border the holes
-// (lidar/src/ground/tin_fill.cpp); cells outside the hull stay nodata (-9999 in GeoTIFF, NaN
-// in EXR). Elevations stay in the cloud's NATIVE vertical units (as PDAL's writers.gdal does):
-// feet for autzen; the GeoTIFF band description says the unit ("elevation (foot)").
+// (lidar/src/ground/tin_fill.cpp), then lowered to their lowest last/only return of another
+// class where that lies below (clampFilled: the ground cannot be above a return); cells outside
+// the hull stay nodata (-9999 in GeoTIFF, NaN in EXR). Elevations stay in the cloud's NATIVE
+// vertical units (as PDAL's writers.gdal does): feet for autzen; the GeoTIFF band description
+// says the unit ("elevation (foot)").
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
