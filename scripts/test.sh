@@ -3,6 +3,11 @@
 # LISAR_DATA points at the real-data folder (../shared/data); without it those tests skip.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# ctest runs each test inside the build tree: a relative data path would point nowhere there.
+if [ -n "${LISAR_DATA:-}" ]; then
+  LISAR_DATA="$(cd "$LISAR_DATA" && pwd)" || { echo "LISAR_DATA=$LISAR_DATA: no such folder" >&2; exit 2; }
+  export LISAR_DATA
+fi
 scripts/install-deps.sh
 # ccache: paths relative to the checkout, so another clone of the same tree hits the cache.
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1
