@@ -12,6 +12,8 @@ packages=(
   libopenexr-dev libgdal-dev gdal-bin libproj-dev proj-bin
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libpng-dev zlib1g-dev
   libeigen3-dev libboost-dev
+  libembree-dev  # traced multi-bounce paths (simulate)
+  chromium  # the report's browser test (headless)
   munge slurmctld slurmd slurm-client
   gnuplot-nox  # bench/plot_tradeoffs.sh only
 )
