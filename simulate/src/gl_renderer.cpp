@@ -16,9 +16,18 @@
 //      tolerance of its own, and the foot is taken at the face's ground interpolated at the
 //      sample (affine over the mirrored face's view position); a mirrored point nearer than the
 //      visible ground counts nothing (the ray has not reached the ground yet).
+//      Both reciprocal orders: the pass finds sensor -> ground -> facet; the reverse order
+//      (sensor -> facet -> ground -> sensor, the same length and by reciprocity the same
+//      strength) is added as a factor 2 (4 with coherent summation: the two in phase). The
+//      return leg is checked: a mirrored sample whose real facet point is hidden from the
+//      sensor in the visible pass (the back wall seen from inside) counts nothing.
+//   4. (bounce_method "traced", instead of 3) from every visible sample the specular path is
+//      followed with Embree up to max_bounces surfaces (bounce_tracer.hpp).
 // The scatter of one pass runs on worker threads while the GL thread draws the next; it is split
-// by grid rows, so the image is the same bits for any number of threads.
+// by grid rows, so the image is the same bits for any number of threads (the traced returns,
+// which land on other rows, are collected per range of view columns and added in their order).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -26,6 +35,7 @@
 #include <optional>
 #include <thread>
 
+#include "bounce_tracer.hpp"
 #include "gl_context.hpp"
 #include "lisar/core/error.hpp"
 #include "lisar/simulate/renderer.hpp"
@@ -134,6 +144,9 @@ struct Accumulators {
   // sample's range and footprint width (pixels from the grid's edge; NaN: none, or an empty
   // sample since) and the largest footprint end so far.
   std::vector<double> gapX, gapW, gapHi;
+  // Coherent summation: per cell, the complex sum of the returns' amplitudes sqrt(P) e^(i phi)
+  // and their number, [0] of the visible scatter, [1] of the double bounce / traced returns.
+  std::vector<float> coherentRe[2], coherentIm[2], coherentN[2];
 };
 
 class GlSarRenderer final : public SarRenderer {
@@ -158,8 +171,15 @@ class GlSarRenderer final : public SarRenderer {
   void ensureTargets(int width, int height);
   void releaseTargets();
   void checkGl(const char* where) const;
+  enum class BounceMethod { None, Mirror, Traced };
+  // The bounce method of this render (bounce_method "auto" decided here; the reason goes to the
+  // stats); builds the Embree scene when the method, or the decision, needs it.
+  BounceMethod chooseBounceMethod(const TriangleMesh& mesh, const SensorConfig& sensor,
+                                  const SarGeometry& g, const PreparedScene& scene, int threads,
+                                  RenderStats& stats);
 
   GlRendererOptions options_;
+  std::unique_ptr<detail::BounceTracer> tracer_;
   gl::Context context_;
   GLuint program_ = 0;
   int targetW_ = 0, targetH_ = 0;
@@ -246,6 +266,76 @@ void GlSarRenderer::ensureTargets(int width, int height) {
   targetH_ = height;
 }
 
+GlSarRenderer::BounceMethod GlSarRenderer::chooseBounceMethod(const TriangleMesh& mesh,
+                                                             const SensorConfig& sensor,
+                                                             const SarGeometry& g,
+                                                             const PreparedScene& scene,
+                                                             int threads, RenderStats& stats) {
+  const int bounces = sensor.bounces();
+  if (bounces < 2) {
+    stats.bounceMethod = "none";
+    stats.bounceReason = "single bounce only (max_bounces 1)";
+    return BounceMethod::None;
+  }
+  if (sensor.bounceMethod == "mirror") {
+    stats.bounceMethod = "mirror";
+    stats.bounceReason = "bounce_method \"mirror\"";
+    return BounceMethod::Mirror;
+  }
+  // The Embree scene: the visible list's triangles (primitive = visible entry = face id - 1),
+  // each with its own material's law and `dominant`.
+  const auto b0 = Clock::now();
+  const std::size_t n = scene.visibleFace.size();
+  std::vector<detail::BounceSurface> surfaces(n);
+  detail::parallelRanges(threads, n, 4096, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t q = b; q < e; ++q) {
+      const std::size_t fi = scene.visibleFace[q];
+      const auto& face = mesh.faces[fi];
+      const Vec3 &a = mesh.vertices[face[0]], &p1 = mesh.vertices[face[1]],
+                 &p2 = mesh.vertices[face[2]];
+      const Vec3 ab{p1[0] - a[0], p1[1] - a[1], p1[2] - a[2]},
+          ac{p2[0] - a[0], p2[1] - a[1], p2[2] - a[2]};
+      Vec3 nrm{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2],
+               ab[0] * ac[1] - ab[1] * ac[0]};
+      const double len = std::sqrt(dot(nrm, nrm));
+      const SarMaterial& m =
+          sensor.materials[std::size_t(mesh.material.empty() ? 0 : mesh.material[fi])];
+      detail::BounceSurface& sf = surfaces[q];
+      sf.normal = {float(nrm[0] / len), float(nrm[1] / len), float(nrm[2] / len)};
+      sf.reflect = float(std::min(1.0, m.s));
+      sf.k = float(m.k), sf.b = float(m.b), sf.s = float(m.s), sf.invR = float(1.0 / m.r);
+      sf.dominant = mesh.dominant.empty() ? float(m.dominant) : mesh.dominant[fi];
+    }
+  });
+  if (!tracer_) tracer_ = std::make_unique<detail::BounceTracer>();
+  tracer_->build(scene.vertices, scene.visibleIdx, std::move(surfaces));
+  stats.embreeBuildS = seconds(b0, Clock::now());
+  if (sensor.bounceMethod == "traced") {
+    stats.bounceMethod = "traced";
+    stats.bounceReason = "bounce_method \"traced\"";
+    return BounceMethod::Traced;
+  }
+  if (bounces > 2) {
+    stats.bounceMethod = "traced";
+    stats.bounceReason = concat("auto: max_bounces ", bounces, " needs traced paths");
+    return BounceMethod::Traced;
+  }
+  const auto [facing, tested] = detail::facingSteepFaces(*tracer_, g, scene.vertices,
+                                                         scene.visibleIdx);
+  if (facing > 0) {
+    stats.bounceMethod = "traced";
+    stats.bounceReason = concat("auto: ", facing, " of ", tested,
+                                " steep faces see another steep face along their specular "
+                                "reflection (facade to facade: the ground mirror misses it)");
+    return BounceMethod::Traced;
+  }
+  stats.bounceMethod = "mirror";
+  stats.bounceReason = concat("auto: none of ", tested,
+                              " steep faces sees another along its specular reflection "
+                              "(ground-wall corners only: the ground mirror)");
+  return BounceMethod::Mirror;
+}
+
 PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, const SarGeometry& g,
                       const View& view, double cellArea, double rangeSpacing, int threads) {
   PreparedScene scene;
@@ -290,13 +380,17 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
       scene.groundRel[i] = gv - scene.origin[2];
       scene.groundZ2[i] = static_cast<float>(2 * scene.groundRel[i]);
     }
-    if (sensor.doubleBounce) scene.footPlane.assign(nf, {0.f, 0.f, 0.f});
+    if (sensor.bounces() >= 2) scene.footPlane.assign(nf, {0.f, 0.f, 0.f});
   }
   const double groundReflectivity =
       std::min(1.0, sensor.materials[static_cast<std::size_t>(sensor.groundMaterial)].s);
   const double sampleArea = view.dx * view.dy / cellArea;
   const double s = g.rangeScale;
   const bool peelShadow = sensor.shadow && sensor.shadowMethod == "peel";  // front lists needed
+  const bool multiBounce = sensor.bounces() >= 2;
+  // The mirror finds one order of each ground-facet path; its reciprocal adds the same power
+  // (incoherent) or the same amplitude in phase (coherent: 4x the power of one order).
+  const double reciprocalFactor = sensor.summation == "coherent" ? 4.0 : 2.0;
 
   scene.power.assign(nf, 0.f);
   scene.dominant.assign(nf, 0.f);
@@ -365,16 +459,19 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
       if (isGround) {
         kind[fi] |= kGround;
         scene.isGround[fi] = 1;
-      } else if (sensor.doubleBounce) {
+      } else if (multiBounce) {
         // Ground then facet: the half vector of the pair of directions is -l, so the facet's
         // specular term is taken at N.H = -n.l; the sample area is that of the mirrored facet.
+        // The law of a bounce (bounce_tracer.hpp) carries sqrt(cos_i cos_o): the two orders of
+        // a corner are then equal, as reciprocity demands (ray intensity g s_w per sample).
         const double nh = -dot(no, g.l);
         const Vec3 mirroredNormal{n[0], n[1], -n[2]};
         const double cosMirror = std::max(std::abs(dot(mirroredNormal, g.u)), 1e-9);
         mirrorArea[fi] = float(area * cosMirror);
         if (nh > 0)
           scene.doublePower[fi] =
-              static_cast<float>(groundReflectivity * material.specular(nh) * area / cellArea);
+              static_cast<float>(reciprocalFactor * groundReflectivity * material.specular(nh) *
+                                 std::sqrt(cosMirror * cosl) * area / cellArea);
         kind[fi] |= kDouble;
         if (scene.local()) {
           // The face's ground as an affine function of the mirrored face's view position
@@ -494,14 +591,19 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   stats.groundFaces = scene.ground;
   const Vec3& o = scene.origin;
   const double aO = g.azimuth(o), dO = g.slantRange(o);
+  const BounceMethod method = chooseBounceMethod(mesh, sensor, g, scene, threads, stats);
 
   // Bounds of the view (relative) and of the grid (absolute), mirrored vertices included.
   double xMin = INFINITY, xMax = -INFINITY, yMin = INFINITY, yMax = -INFINITY, dMin = INFINITY,
          dMax = -INFINITY, rMin = INFINITY, rMax = -INFINITY;
   const std::size_t nv = mesh.vertices.size();
-  const bool mirror = sensor.doubleBounce && !scene.doubleFace.empty();
+  // (The mirrored vertices bound the view whatever the bounce method, so that the single
+  // bounce is sampled alike by every method.)
+  const bool mirrorBounds = sensor.bounces() >= 2 && !scene.doubleFace.empty();
+  const bool mirror = mirrorBounds && method == BounceMethod::Mirror;
+  const bool traced = method == BounceMethod::Traced && !scene.visibleFace.empty();
   for (std::size_t i = 0; i < nv; ++i) {
-    for (int m = 0; m < (mirror ? 2 : 1); ++m) {
+    for (int m = 0; m < (mirrorBounds ? 2 : 1); ++m) {
       Vec3 p{scene.vertices[3 * i], scene.vertices[3 * i + 1], scene.vertices[3 * i + 2]};
       if (m == 1) p[2] = scene.mirroredZ(std::uint32_t(i));
       const double x = g.azimuth(p), y = g.elevation(p), d = g.slantRange(p);
@@ -564,6 +666,9 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   const bool subpixel = sensor.psf && sensor.psfPosition == "subpixel";
   const bool peelShadow = sensor.shadow && sensor.shadowMethod == "peel";
   const bool gapShadow = sensor.shadow && !peelShadow;
+  const bool coherent = sensor.summation == "coherent";
+  // Two-way phase 4 pi r / lambda per pixel of range (r in slant metres from the grid's edge).
+  const double phasePerPixel = 4 * M_PI * (dr / s) / sensor.wavelengthM;
   if (gapShadow) {
     const double none = std::numeric_limits<double>::quiet_NaN();
     for (auto* v : {&acc_.gapX, &acc_.gapW, &acc_.gapHi}) v->assign(std::size_t(view.cols), none);
@@ -593,10 +698,16 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     // The layers double as accumulators (zeroed; fresh memory for the caller, faulted in by
     // all threads at once), plus two per-cell buffers the renderer keeps between renders.
     const auto a0 = Clock::now();
-    std::vector<float>* layers[] = {
+    std::vector<std::vector<float>*> layers = {
         &image.intensity, &image.single,    &image.doubles, &image.dominant, &image.shadow,
         &image.layover,   &image.incidence, &image.height,  &image.count,    &acc_.countDouble};
-    detail::parallelRanges(threads, std::size(layers), 1, [&](int, std::size_t b, std::size_t e) {
+    for (int level = 3; level <= sensor.bounces(); ++level)
+      layers.push_back(image.bounceLayer(level));
+    if (coherent)
+      for (int q = 0; q < 2; ++q)
+        for (auto* v : {&acc_.coherentRe[q], &acc_.coherentIm[q], &acc_.coherentN[q]})
+          layers.push_back(v);
+    detail::parallelRanges(threads, layers.size(), 1, [&](int, std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
         if (layers[i] == &acc_.countDouble && acc_.countDouble.size() == cells)
           std::fill(acc_.countDouble.begin(), acc_.countDouble.end(), 0.f);
@@ -729,6 +840,9 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     }
     return lo < view.xLo || hi > viewXHi;
   };
+  // Per visible entry: a sample's share of the sensor's beam (the triangle's projected area per
+  // sample / cell area), the tube a traced path starts with.
+  std::vector<float> tube(traced ? nVisible : 0, 0.f);
   bool normalized = false;
   auto normalize = [&] {
     if (normalized) return;
@@ -740,6 +854,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       const double n = cropped(face) ? scene.projectedArea[i] / sampleArea : counts[i];
       if (n == 0) stats.energyUnsampled += scene.power[face] * da * dr;
       scene.power[face] = n > 0 ? float(scene.power[face] / n) : 0.f;
+      if (traced && n > 0) tube[i] = float(scene.projectedArea[i] / n / (da * dr));
     }
     stats.countS += seconds(c0, Clock::now());
   };
@@ -808,6 +923,8 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   // foot of a wall, must not be lost to float rounding of the two passes' depths).
   const float localDepthSlack =
       float((1e-3 + 1e-5 * (view.dHi - view.dLo)) / (view.dHi - view.dLo));
+  const double depthSlackM = 1e-3 + 1e-5 * (view.dHi - view.dLo);  // the same in metres
+  std::atomic<std::size_t> hiddenMirrored{0};
   // Scatter of one pass's samples in view columns [iBegin, iEnd) of a tile, rows of the
   // read-back bottom-up = increasing y. Every output cell of these columns belongs to grid rows
   // that no other range touches, and each range runs in the serial order: the sums are the
@@ -879,6 +996,13 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                     image.azimuthOffset[rowBase + c] += float(power * w * azimuthOffset);
                     image.rangeOffset[rowBase + c] += float(power * w * rangeOffset);
                   }
+                  if (coherent) {
+                    const double a = std::sqrt(power * w);
+                    const double phase = phasePerPixel * (double(c) + 0.5 + rangeOffset);
+                    acc_.coherentRe[0][rowBase + c] += float(a * std::cos(phase));
+                    acc_.coherentIm[0][rowBase + c] += float(a * std::sin(phase));
+                    acc_.coherentN[0][rowBase + c] += 1.f;
+                  }
                 },
                 power, outside);
             if (gapShadow) {
@@ -939,6 +1063,25 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
               const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
               ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
             }
+            // The return leg: the real facet point (z = 2 g - z') must be the surface the
+            // visible pass sees at its own sample (within the facet's depth change over one
+            // sample); when something nearer hides it, as the back wall from inside, the
+            // path cannot return. (Unchecked when that sample lies in another tile.)
+            const double dz = 2 * (ground - zMirrored);
+            const long long jReal =
+                static_cast<long long>(std::floor((y + sinT * dz - y0) / view.dy));
+            if (jReal >= 0 && jReal < th) {
+              const std::size_t atReal = std::size_t(jReal) * std::size_t(tw) + i;
+              if (visibleIds[atReal]) {
+                const double dReal = d - cosT * dz;
+                const double dSeen = view.dLo + depthSpan * visibleDepths[atReal];
+                const double tolerance = scene.rangeWidth[face] * dr / s + depthSlackM;
+                if (dSeen < dReal - tolerance) {
+                  hiddenMirrored.fetch_add(1, std::memory_order_relaxed);
+                  continue;
+                }
+              }
+            }
             const double foot = d + cosT * (zMirrored - ground);
             double rangeOffset = 0;
             const std::size_t c = spread(
@@ -956,6 +1099,13 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
             }
             image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
             acc_.countDouble[rowBase + c] += 1.f;                                 // the double
+            if (coherent) {
+              const double a = std::sqrt(double(power));
+              const double phase = phasePerPixel * (double(c) + 0.5 + rangeOffset);
+              acc_.coherentRe[1][rowBase + c] += float(a * std::cos(phase));
+              acc_.coherentIm[1][rowBase + c] += float(a * std::sin(phase));
+              acc_.coherentN[1][rowBase + c] += 1.f;
+            }
           }
         }
       }
@@ -1031,6 +1181,76 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       if (row[i1 + 1] != row[i0]) return 1;
     }
     return 0;
+  };
+
+  // Traced bounces of one tile: every visible sample's specular path (bounce_tracer.hpp), on
+  // `threads` ranges of view columns, each collecting its returns in sample order; they are
+  // added in range order (the serial order: the same bits for any number of threads).
+  struct TracedHit {
+    std::size_t cell;
+    float power, dominant, azimuthOffset, rangeOffset, columnX;
+    std::uint8_t level;
+  };
+  std::vector<std::vector<TracedHit>> tracedHits(std::size_t(std::max(1, threads)));
+  double tracedOutside = 0;
+  const int bounces = sensor.bounces();
+  auto traceTile = [&](long long tx, int tw, int th, double y0) {
+    for (auto& hits : tracedHits) hits.clear();
+    std::vector<double> outside(tracedHits.size(), 0.0);
+    const double depthSpan = view.dHi - view.dLo;
+    detail::parallelRanges(
+        threads, std::size_t(tw), 1, [&](int chunk, std::size_t b, std::size_t e) {
+          auto& hits = tracedHits[std::size_t(chunk)];
+          detail::BounceReturn returns[4];
+          const std::uint32_t* ids = acc_.ids[0].data();
+          const float* depths = acc_.depths[0].data();
+          for (std::size_t i = b; i < e; ++i) {
+            const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
+            for (int j = 0; j < th; ++j) {
+              const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
+              const std::uint32_t id = ids[at];
+              if (!id || !(tube[id - 1] > 0) || !(tracer_->surface(id - 1).reflect > 0)) continue;
+              const double y = y0 + (j + 0.5) * view.dy;
+              const double d = view.dLo + depthSpan * depths[at];
+              const Vec3 p{x * g.f[0] + y * g.e[0] - d * g.u[0], x * g.f[1] + y * g.e[1] - d * g.u[1],
+                           x * g.f[2] + y * g.e[2] - d * g.u[2]};
+              const int n = detail::followSpecularPath(*tracer_, g, p, id - 1, d, tube[id - 1],
+                                                       bounces, coherent, returns);
+              for (int q = 0; q < n; ++q) {
+                const detail::BounceReturn& r = returns[q];
+                const double rowX = (r.azimuth - view.xLo) / da;
+                const double colX = (s * r.slantRange - view.rangeEdgeRel) / dr;
+                const double row = std::floor(rowX), col = std::floor(colX);
+                if (!(row >= 0 && row < double(rows) && col >= 0 && col < double(cols))) {
+                  outside[std::size_t(chunk)] += r.power * da * dr;
+                  continue;
+                }
+                hits.push_back({std::size_t(row) * cols + std::size_t(col), float(r.power),
+                                float(r.dominant), float(rowX - row - 0.5),
+                                float(colX - col - 0.5), float(colX), std::uint8_t(r.level)});
+              }
+            }
+          }
+        });
+    for (std::size_t chunk = 0; chunk < tracedHits.size(); ++chunk) {
+      for (const TracedHit& h : tracedHits[chunk]) {
+        (*image.bounceLayer(h.level))[h.cell] += h.power;
+        image.intensity[h.cell] += h.dominant;  // the dominant share, as the mirror's
+        acc_.countDouble[h.cell] += 1.f;
+        if (subpixel) {
+          acc_.doubleAzimuth[h.cell] += h.power * h.azimuthOffset;
+          acc_.doubleRange[h.cell] += h.power * h.rangeOffset;
+        }
+        if (coherent) {
+          const double a = std::sqrt(double(h.power)), phase = phasePerPixel * double(h.columnX);
+          acc_.coherentRe[1][h.cell] += float(a * std::cos(phase));
+          acc_.coherentIm[1][h.cell] += float(a * std::sin(phase));
+          acc_.coherentN[1][h.cell] += 1.f;
+        }
+      }
+      stats.tracedReturns += tracedHits[chunk].size();
+      tracedOutside += outside[chunk];
+    }
   };
 
   forEachTile([&](long long tx, long long ty, int tw, int th, double y0) {
@@ -1181,6 +1401,11 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     }
     const auto c0 = Clock::now();
     if (mirror) scatterAll(2, tx, tw, th, y0);
+    if (traced) {
+      const auto trace0 = Clock::now();
+      traceTile(tx, tw, th, y0);
+      stats.traceS += seconds(trace0, Clock::now());
+    }
     visibleJob.join();
     if (peelJob) peelJob->join();
     stats.scatterS += seconds(c0, Clock::now());
@@ -1209,8 +1434,18 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   const float nan = std::numeric_limits<float>::quiet_NaN();
   detail::parallelRanges(threads, cells, 4096, [&](int, std::size_t b, std::size_t e) {
     for (std::size_t c = b; c < e; ++c) {
-      image.dominant[c] += image.intensity[c];  // the double bounce's dominant share
-      image.intensity[c] = image.single[c] + image.doubles[c];
+      image.dominant[c] += image.intensity[c];  // the multi-bounce dominant share
+      float sum = image.single[c] + image.doubles[c];
+      for (int level = 3; level <= bounces; ++level) sum += (*image.bounceLayer(level))[c];
+      image.intensity[c] = sum;
+      if (coherent) {
+        // The coherent sum of the cell's returns is its deterministic (dominant) part: n equal
+        // phases give all of the power, random phases about one return's share (the speckle).
+        const double re = double(acc_.coherentRe[0][c]) + acc_.coherentRe[1][c];
+        const double im = double(acc_.coherentIm[0][c]) + acc_.coherentIm[1][c];
+        const double n = double(acc_.coherentN[0][c]) + acc_.coherentN[1][c];
+        image.dominant[c] = n > 0 ? float(std::min<double>(sum, (re * re + im * im) / n)) : 0.f;
+      }
       image.shadow[c] = acc_.occluded[c] ? 1.f - std::min(1.f, image.shadow[c]) : 0.f;
       image.layover[c] = std::min(1.f, image.layover[c]);
       const float n = image.count[c];
@@ -1226,6 +1461,14 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   });
   for (const auto& perRow : acc_.rowOutside)
     for (double v : perRow) stats.energyOutsideGrid += v;
+  stats.energyOutsideGrid += tracedOutside;
+  stats.mirrorHiddenSamples = hiddenMirrored.load();
+  stats.energyPerBounce.clear();
+  for (int level = 1; level <= bounces; ++level) {
+    double sum = 0;
+    for (float v : *image.bounceLayer(level)) sum += v;
+    stats.energyPerBounce.push_back(sum * da * dr);
+  }
   stats.scatterS += seconds(l0, Clock::now());
   stats.totalS = seconds(start, Clock::now());
   if (statsOut) *statsOut = stats;

@@ -70,7 +70,10 @@ nlohmann::json simulationMetadata(const SarImage& image, const SensorConfig& sen
       {"intensity", slant ? "radar brightness beta0 (linear power / slant-range cell area)"
                           : "linear power / ground-range cell area (sigma0 for flat ground)"},
       {"single", "as intensity, single bounce, without speckle"},
-      {"double", "as intensity, ground double bounce, without speckle"},
+      {"double", "as intensity, double bounce (both reciprocal orders), without speckle"},
+      {"triple", "as intensity, traced bounce level 3 (only when max_bounces >= 3)"},
+      {"bounce4", "as intensity, traced bounce level 4 (only when max_bounces >= 4)"},
+      {"bounce5", "as intensity, traced bounce level 5 (only when max_bounces = 5)"},
       {"shadow", "share of the cell [0, 1]"},
       {"layover", "share of the cell [0, 1]"},
       {"incidence", "degrees (NaN: no visible surface)"},
@@ -83,6 +86,13 @@ nlohmann::json simulationMetadata(const SarImage& image, const SensorConfig& sen
                     {"min_db", stretch.minDb},
                     {"max_db", stretch.maxDb}};
   j["statistics"] = stats.toJson();
+  // The multi-bounce summary at the top level (also in statistics): power x cell area per
+  // bounce level, index 0 = single bounce, and the method that produced them.
+  j["energy_per_bounce"] = stats.energyPerBounce;
+  j["bounce_method"] = {{"method", stats.bounceMethod},
+                        {"reason", stats.bounceReason},
+                        {"summation", sensor.summation},
+                        {"max_bounces", sensor.bounces()}};
   return j;
 }
 
@@ -90,15 +100,23 @@ void writeSimulationOutputs(const std::filesystem::path& dir, const SarImage& im
                             const SensorConfig& sensor, const RenderStats& stats) {
   ensureDirectory(dir);
   const int rows = image.grid.rows, cols = image.grid.cols;
-  writeExr(dir / "image.exr", cols, rows,
-           {{"intensity", image.intensity.data()},
-            {"single", image.single.data()},
-            {"double", image.doubles.data()},
-            {"shadow", image.shadow.data()},
-            {"layover", image.layover.data()},
-            {"incidence", image.incidence.data()},
-            {"height", image.height.data()},
-            {"count", image.count.data()}});
+  // `double` is always written (zero without double bounce: tiles of one batch share their
+  // channels); the traced levels only when max_bounces reaches them.
+  std::vector<ExrLayer> channels = {
+      {"intensity", image.intensity.data()}, {"single", image.single.data()},
+      {"double", image.doubles.data()}};
+  const char* traced[] = {"triple", "bounce4", "bounce5"};
+  for (int level = 3; level <= 5; ++level)
+    if (image.bounceLayer(level)->size() == image.grid.cells() && image.grid.cells() > 0)
+      channels.push_back({traced[level - 3], image.bounceLayer(level)->data()});
+  for (auto [name, data] : std::initializer_list<std::pair<const char*, const float*>>{
+           {"shadow", image.shadow.data()},
+           {"layover", image.layover.data()},
+           {"incidence", image.incidence.data()},
+           {"height", image.height.data()},
+           {"count", image.count.data()}})
+    channels.push_back({name, data});
+  writeExr(dir / "image.exr", cols, rows, channels);
   const QuicklookStretch stretch =
       writeQuicklookPng(dir / "quicklook.png", rows, cols, image.intensity);
   writeFileAtomic(dir / "metadata.json",

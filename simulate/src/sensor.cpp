@@ -102,6 +102,9 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
                      "psf_window",
                      "psf_position",
                      "shadow_method",
+                     "max_bounces",
+                     "bounce_method",
+                     "summation",
                      "comment"},
                     context);
   SensorConfig s;
@@ -237,6 +240,28 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
           concat(context, ": key 'psf_position': '", text, "' is not \"subpixel\" or \"pixel\""));
     s.psfPosition = text;
   }
+  readInt(j, "max_bounces", s.maxBounces, context, 1, 5, "1 <= max_bounces <= 5");
+  if (j.contains("max_bounces") && !s.doubleBounce && s.maxBounces > 1)
+    throw Error(concat(context, ": key 'max_bounces': ", s.maxBounces,
+                       " contradicts 'double_bounce': false (use max_bounces 1)"));
+  // One switch for the renderer: double_bounce false is max_bounces 1 and the other way round.
+  if (!s.doubleBounce) s.maxBounces = 1;
+  if (s.maxBounces == 1) s.doubleBounce = false;
+  if (readOptional(j, "bounce_method", text, context)) {
+    if (text != "mirror" && text != "traced" && text != "auto")
+      throw Error(concat(context, ": key 'bounce_method': '", text,
+                         "' is not \"mirror\", \"traced\" or \"auto\""));
+    s.bounceMethod = text;
+  }
+  if (s.bounceMethod == "mirror" && s.bounces() > 2)
+    throw Error(concat(context, ": key 'bounce_method': \"mirror\" models the double bounce only; ",
+                       "max_bounces ", s.maxBounces, " needs \"traced\" or \"auto\""));
+  if (readOptional(j, "summation", text, context)) {
+    if (text != "incoherent" && text != "coherent")
+      throw Error(concat(context, ": key 'summation': '", text,
+                         "' is not \"incoherent\" or \"coherent\""));
+    s.summation = text;
+  }
   std::string comment;
   readOptional(j, "comment", comment, context);
   return s;
@@ -266,6 +291,9 @@ nlohmann::json SensorConfig::toJson() const {
   j["psf"] = psf;
   j["shadow"] = shadow;
   j["shadow_method"] = shadowMethod;
+  j["max_bounces"] = maxBounces;
+  j["bounce_method"] = bounceMethod;
+  j["summation"] = summation;
   j["materials"] = nlohmann::json::array();
   for (const auto& m : materials)
     j["materials"].push_back(

@@ -27,6 +27,11 @@ nlohmann::json RenderStats::toJson() const {
           {"mirror_pass_triangles", mirrorTriangles},
           {"energy_outside_grid", energyOutsideGrid},
           {"energy_unsampled", energyUnsampled},
+          {"bounce_method", bounceMethod},
+          {"bounce_method_reason", bounceReason},
+          {"energy_per_bounce", energyPerBounce},
+          {"mirror_hidden_samples", mirrorHiddenSamples},
+          {"traced_returns", tracedReturns},
           {"seconds",
            {{"prepare", prepareS},
             {"count", countS},
@@ -35,6 +40,8 @@ nlohmann::json RenderStats::toJson() const {
             {"render", renderS},
             {"readback", readbackS},
             {"scatter", scatterS},
+            {"embree_build", embreeBuildS},
+            {"trace", traceS},
             {"post", postS},
             {"total", totalS}}}};
 }
@@ -46,6 +53,21 @@ void SarImage::allocate(const SarGrid& g) {
     layer->assign(n, 0.f);
   incidence.assign(n, std::numeric_limits<float>::quiet_NaN());
   height.assign(n, std::numeric_limits<float>::quiet_NaN());
+}
+
+std::vector<float>* SarImage::bounceLayer(int level) {
+  switch (level) {
+    case 1: return &single;
+    case 2: return &doubles;
+    case 3: return &triple;
+    case 4: return &bounce4;
+    case 5: return &bounce5;
+    default: return nullptr;
+  }
+}
+
+const std::vector<float>* SarImage::bounceLayer(int level) const {
+  return const_cast<SarImage*>(this)->bounceLayer(level);
 }
 
 SarImage simulate(const TriangleMesh& mesh, const SensorConfig& sensor, SarRenderer& renderer,

@@ -189,8 +189,11 @@ TEST(Renderer, BoxBuildingLayoverShadowAndDihedral) {
     EXPECT_NEAR(dbl[footCol], sum, 0.01 * sum) << "row " << r;
   }
   EXPECT_EQ(checked, 50);
-  // Double-bounce energy: ground reflectivity 0.5 x wall specular 1.0 at N.H = 1 x wall area.
-  EXPECT_NEAR(energy(image, image.doubles), 0.5 * 1.0 * scene.h * 60, 0.02 * 0.5 * scene.h * 60);
+  // Double-bounce energy (issue 15): both reciprocal orders (2x), each ground reflectivity 0.5
+  // x wall specular 1.0 at N.H = 1 x the wall's projected area h L sin(theta) (the law's
+  // sqrt(cos_i cos_o) = sin(theta) at a vertical wall; before issue 15: one order, h L).
+  const double dihedral = 2 * 0.5 * 1.0 * scene.h * 60 * st;
+  EXPECT_NEAR(energy(image, image.doubles), dihedral, 0.02 * dihedral);
   // Single bounce holds no double-bounce power: switching double bounce off leaves it alone.
   SensorConfig noDouble = scene.sensor;
   noDouble.doubleBounce = false;
@@ -554,7 +557,7 @@ TEST(Renderer, EmptyMeshGivesAnEmptyOneByOneImage) {
 // azimuth (z = z0 + 0.05 y), its foot and roof following the slope, every vertex's ground
 // given. The single plane (lowest vertex) finds no ground here; the local one must give the
 // flat box's dihedral: at the wall foot's slant range of each azimuth line, with the energy
-// s_g s_w h L.
+// 2 s_g s_w h L sin(theta) (both reciprocal orders, issue 15).
 struct SlopedBoxScene {
   double h = 20, theta = 35 * kDeg, z0 = 12, slope = 0.05;
   TriangleMesh mesh;
@@ -603,8 +606,9 @@ TEST(Renderer, LocalGroundGivesTheDihedralOnSlopedTerrain) {
     EXPECT_GE(near, 0.99 * sum) << "row " << r;
   }
   EXPECT_EQ(checked, 50);
-  // Ground reflectivity 0.5 x wall specular 1.0 at N.H = 1 x wall area h L (the flat test's).
-  const double closedForm = 0.5 * 1.0 * scene.h * 60;
+  // Both orders x ground reflectivity 0.5 x wall specular 1.0 at N.H = 1 x the wall's projected
+  // area h L sin(theta) (the flat test's; issue 15: was one order, h L).
+  const double closedForm = 2 * 0.5 * 1.0 * scene.h * 60 * st;
   EXPECT_NEAR(energy(image, image.doubles), closedForm, 0.02 * closedForm);
   // Without ground_z: today's single plane at the lowest vertex (z0), which no ground face
   // lies in: no double bounce at all, and the same single bounce (up to float rounding: the

@@ -27,10 +27,12 @@ struct SarGrid {
 // ground of constant sigma0 reads sigma0 / sin(theta) in slant range, sigma0 in ground range.
 struct SarImage {
   SarGrid grid;
-  std::vector<float> intensity;  // single + double, speckled when the sensor says so
+  std::vector<float> intensity;  // sum of the bounce layers, speckled when the sensor says so
   std::vector<float> single;     // single bounce (noise free)
-  std::vector<float> doubles;    // ground double bounce (noise free)
-  std::vector<float> dominant;   // the dominant (coherent) share C of single + double
+  std::vector<float> doubles;    // double bounce, both reciprocal orders (noise free)
+  // Traced bounce levels 3, 4, 5 (noise free), each allocated only when max_bounces reaches it.
+  std::vector<float> triple, bounce4, bounce5;
+  std::vector<float> dominant;   // the dominant (coherent) share C of the intensity
   std::vector<float> shadow;     // share of the cell where occluded surface and nothing visible
   std::vector<float> layover;    // share of the cell covered by surface in layover (n.e < 0)
   std::vector<float> incidence;  // mean local incidence of the visible samples, degrees (NaN: none)
@@ -43,6 +45,9 @@ struct SarImage {
   // response (psf with psf_position "subpixel"), else empty; 0 where the cell has no power.
   std::vector<float> azimuthOffset, rangeOffset;
   void allocate(const SarGrid& g);
+  // The layer of bounce level 1..5 (nullptr for other levels); empty when not modelled.
+  std::vector<float>* bounceLayer(int level);
+  const std::vector<float>* bounceLayer(int level) const;
 };
 
 struct RenderStats {
@@ -57,6 +62,13 @@ struct RenderStats {
   double energyUnsampled = 0;       // power (x cell area) of triangles too small to catch a sample
   std::size_t shadowTriangles = 0;  // front faces drawn by the shadow pass (summed over tiles)
   std::size_t mirrorTriangles = 0;  // mirrored faces drawn by the double-bounce pass (same)
+  // Multi-bounce bookkeeping: the method used ("none", "mirror", "traced") and why (the
+  // "auto" method's finding), power x cell area per bounce level (index 0 = single bounce),
+  // mirrored samples dropped because the real facet is hidden from the sensor, traced returns.
+  std::string bounceMethod = "none", bounceReason;
+  std::vector<double> energyPerBounce;
+  std::size_t mirrorHiddenSamples = 0, tracedReturns = 0;
+  double embreeBuildS = 0, traceS = 0;  // Embree BVH build; path tracing (render thread wall)
   // Wall seconds of the render thread per stage (count and scatter also run on worker threads,
   // overlapped with the GL passes: their columns hold only the time the render thread waited).
   double prepareS = 0, countS = 0, uploadS = 0, cullS = 0, renderS = 0, readbackS = 0, scatterS = 0,

@@ -49,6 +49,19 @@ struct SensorConfig {
   // front-facing surface behind the visible one marks its range as occluded).
   std::string shadowMethod = "gaps";
   std::vector<SarMaterial> materials{SarMaterial{}};  // materials (face property `material`)
+  // Multi-bounce scattering (docs/notes/issue-15.md). max_bounces 1..5 (1 = single bounce only,
+  // as double_bounce false); bounce_method "mirror" (the ground image method, double bounce
+  // only), "traced" (specular paths followed with Embree from the rasterised first hits) or
+  // "auto" (traced when the mesh has facing steep surfaces within a bounce's reach, or when
+  // max_bounces > 2; mirror otherwise); summation "incoherent" (powers add; a path and its
+  // reciprocal order give 2x) or "coherent" (complex amplitudes with the two-way phase 4 pi r /
+  // lambda: the equal-length reciprocal orders add in phase, 4x, and the cell's coherent sum is
+  // the dominant share C of the speckle model).
+  int maxBounces = 2;
+  std::string bounceMethod = "mirror";
+  std::string summation = "incoherent";
+  // Bounce levels modelled: max_bounces, or 1 when double_bounce is off.
+  int bounces() const { return doubleBounce ? maxBounces : 1; }
   // Extra keys (documented in docs/notes/issue-7.md):
   std::optional<double> groundHeightM;  // ground_height_m: mirror plane (default: lowest vertex)
   double groundToleranceM = 0.05;       // ground_tolerance_m: faces this close to it are ground
