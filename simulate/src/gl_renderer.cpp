@@ -1440,11 +1440,16 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       image.intensity[c] = sum;
       if (coherent) {
         // The coherent sum of the cell's returns is its deterministic (dominant) part: n equal
-        // phases give all of the power, random phases about one return's share (the speckle).
-        const double re = double(acc_.coherentRe[0][c]) + acc_.coherentRe[1][c];
-        const double im = double(acc_.coherentIm[0][c]) + acc_.coherentIm[1][c];
-        const double n = double(acc_.coherentN[0][c]) + acc_.coherentN[1][c];
-        image.dominant[c] = n > 0 ? float(std::min<double>(sum, (re * re + im * im) / n)) : 0.f;
+        // phases give all of their power, random phases about one return's share (the
+        // speckle). Single and multiple bounces are taken apart (|Z|^2 / n of a mixed sum
+        // would dilute a corner's in-phase returns with the plates' random ones).
+        double coherentPower = 0;
+        for (int q = 0; q < 2; ++q) {
+          const double re = acc_.coherentRe[q][c], im = acc_.coherentIm[q][c];
+          const double n = acc_.coherentN[q][c];
+          if (n > 0) coherentPower += (re * re + im * im) / n;
+        }
+        image.dominant[c] = float(std::min<double>(sum, coherentPower));
       }
       image.shadow[c] = acc_.occluded[c] ? 1.f - std::min(1.f, image.shadow[c]) : 0.f;
       image.layover[c] = std::min(1.f, image.layover[c]);
