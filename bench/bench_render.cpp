@@ -4,7 +4,13 @@
 // and the oversampling. Goal (issue 7): 550k triangles at 2048 x 2048 in <= 1 s on a 2-core CPU
 // through llvmpipe.
 //   bench_render [--quick] [--knobs] [--local-ground] [--runs N] [--grid-runs N] [--threads T] [--device I]
-//                [--case TRIANGLES SIZE K]
+//                [--case TRIANGLES SIZE K] [--bounces] [--gable-files DIR]
+// --bounces (issue 15): the multi-bounce table instead: the 320k-triangle gable-roof scene at
+// 0.1 m sampling and the 550k city at 2048^2 (local ground), mirror vs traced, max_bounces 2..5,
+// Embree build and trace seconds apart, and on the city the error of each setting against the
+// 5-bounce traced reference (RMSE of the intensity in dB over pixels lit in both, and the
+// share of the reference's energy missing). --gable-files DIR writes DIR/gable.ply and
+// DIR/sensor.json (the gable scene for timing the whole `lisar simulate` process).
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -16,8 +22,11 @@
 #include <string>
 #include <vector>
 
-#include "lisar/simulate/renderer.hpp"
 #include "bench_support.hpp"
+#include "lisar/core/atomic_file.hpp"
+#include "lisar/core/error.hpp"
+#include "lisar/mesh/ply_io.hpp"
+#include "lisar/simulate/renderer.hpp"
 using lisar::bench::median;
 using lisar::bench::cpuSeconds;
 
@@ -131,6 +140,57 @@ Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int r
   return row;
 }
 
+// The issue-15 gable-roof building (16 m along azimuth, 10 m across, eaves 12 m, ridge 15 m)
+// in the middle of a gently undulating 200 m terrain of 0.5 m cells (320,014 triangles), every
+// vertex carrying its ground height (local mirror ground).
+TriangleMesh makeGableScene() {
+  TriangleMesh mesh;
+  const int cells = 400;
+  const double cell = 0.5;
+  auto terrain = [](double x, double y) { return 0.12 * std::sin(x * 0.11) * std::cos(y * 0.07); };
+  for (int j = 0; j <= cells; ++j)
+    for (int i = 0; i <= cells; ++i) mesh.vertices.push_back({i * cell, j * cell, terrain(i * cell, j * cell)});
+  auto vid = [&](int i, int j) { return std::uint32_t(j * (cells + 1) + i); };
+  for (int j = 0; j < cells; ++j)
+    for (int i = 0; i < cells; ++i) {
+      mesh.faces.push_back({vid(i, j), vid(i + 1, j), vid(i + 1, j + 1)});
+      mesh.faces.push_back({vid(i, j), vid(i + 1, j + 1), vid(i, j + 1)});
+    }
+  const double x0 = 95, x1 = 105, y0 = 92, y1 = 108, xm = 100, eaves = 12, ridge = 15;
+  auto quad = [&](Vec3 a, Vec3 b, Vec3 c, Vec3 d) {
+    const auto base = std::uint32_t(mesh.vertices.size());
+    mesh.vertices.insert(mesh.vertices.end(), {a, b, c, d});
+    mesh.faces.push_back({base, base + 1, base + 2});
+    mesh.faces.push_back({base, base + 2, base + 3});
+  };
+  quad({x0, y0, 0}, {x0, y0, eaves}, {x0, y1, eaves}, {x0, y1, 0});
+  quad({x1, y0, 0}, {x1, y1, 0}, {x1, y1, eaves}, {x1, y0, eaves});
+  quad({x0, y0, 0}, {x1, y0, 0}, {x1, y0, eaves}, {x0, y0, eaves});
+  quad({x0, y1, 0}, {x0, y1, eaves}, {x1, y1, eaves}, {x1, y1, 0});
+  quad({x0, y0, eaves}, {xm, y0, ridge}, {xm, y1, ridge}, {x0, y1, eaves});
+  quad({xm, y0, ridge}, {x1, y0, eaves}, {x1, y1, eaves}, {xm, y1, ridge});
+  for (double y : {y0, y1}) {
+    const auto base = std::uint32_t(mesh.vertices.size());
+    mesh.vertices.insert(mesh.vertices.end(), {{x0, y, eaves}, {x1, y, eaves}, {xm, y, ridge}});
+    mesh.faces.push_back({base, base + 1, base + 2});
+  }
+  mesh.material.assign(mesh.faces.size(), 1);
+  std::fill(mesh.material.begin(), mesh.material.begin() + 2 * cells * cells, 0);
+  for (const auto& v : mesh.vertices) mesh.groundZ.push_back(terrain(v[0], v[1]));
+  return mesh;
+}
+
+SensorConfig gableSensor() {
+  SensorConfig sensor;
+  sensor.incidenceDeg = 45;
+  sensor.azimuthSpacingM = sensor.rangeSpacingM = 0.5;
+  sensor.oversampling = 5;  // 0.1 m sampling
+  sensor.speckle = false;
+  sensor.groundToleranceM = 0.05;
+  sensor.materials = {SarMaterial{0.1, 1, 0.3, 0.1, 0}, SarMaterial{0.05, 1, 1.0, 0.1, 0}};
+  return sensor;
+}
+
 void print(const Row& r, double baseline) {
   const double drawn = double(r.stats.triangles - r.stats.degenerate) + r.stats.shadowTriangles +
                        r.stats.mirrorTriangles;
@@ -144,10 +204,126 @@ void print(const Row& r, double baseline) {
   std::fflush(stdout);
 }
 
+// One multi-bounce setting: median seconds of `runs` renders and the last image.
+struct BounceRow {
+  RenderStats stats;
+  double wallS = 0, cpuS = 0;
+  SarImage image;
+};
+
+BounceRow measureBounces(SarRenderer& renderer, const TriangleMesh& mesh, SensorConfig sensor,
+                         const char* method, int bounces, int runs) {
+  sensor.bounceMethod = method;
+  sensor.maxBounces = bounces;
+  sensor.doubleBounce = bounces > 1;
+  BounceRow row;
+  std::vector<double> wall, cpu, total, build, trace, render, scatter;
+  for (int r = 0; r < runs; ++r) {
+    const double c0 = cpuSeconds();
+    const auto w0 = std::chrono::steady_clock::now();
+    row.image = renderer.render(mesh, sensor, &row.stats);
+    wall.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count());
+    cpu.push_back(cpuSeconds() - c0);
+    total.push_back(row.stats.totalS), build.push_back(row.stats.embreeBuildS);
+    trace.push_back(row.stats.traceS), render.push_back(row.stats.renderS);
+    scatter.push_back(row.stats.scatterS);
+  }
+  row.wallS = median(wall), row.cpuS = median(cpu);
+  row.stats.totalS = median(total), row.stats.embreeBuildS = median(build);
+  row.stats.traceS = median(trace), row.stats.renderS = median(render);
+  row.stats.scatterS = median(scatter);
+  return row;
+}
+
+// RMSE (dB) of the intensity against the reference over the pixels lit in both (the error
+// measure of docs/TRADEOFFS.md), and the share of the reference's energy the setting misses.
+std::pair<double, double> errorAgainst(const SarImage& image, const SarImage& reference) {
+  double se = 0, e = 0, eRef = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < image.intensity.size(); ++i) {
+    const double a = image.intensity[i], b = reference.intensity[i];
+    e += a, eRef += b;
+    if (a > 0 && b > 0) {
+      const double d = 10 * std::log10(a / b);
+      se += d * d, ++n;
+    }
+  }
+  return {n ? std::sqrt(se / double(n)) : 0.0, eRef > 0 ? 1 - e / eRef : 0.0};
+}
+
+void bounceTable(SarRenderer& renderer, int runs) {
+  std::printf("%-28s %-7s %2s %7s %7s %7s %7s %7s %7s %6s %8s %8s  %s\n", "scene", "method", "n",
+              "total", "embree", "trace", "render", "scatter", "cpu", "ratio", "err_dB",
+              "missing", "energy per bounce level (power x cell area)");
+  auto line = [&](const char* scene, const char* method, int bounces, const BounceRow& r,
+                  double base, const SarImage* reference) {
+    std::string levels;
+    for (double e : r.stats.energyPerBounce) levels += concat(levels.empty() ? "" : " ", e);
+    double err = 0, missing = 0;
+    if (reference) std::tie(err, missing) = errorAgainst(r.image, *reference);
+    std::printf("%-28s %-7s %2d %7.3f %7.3f %7.3f %7.3f %7.3f %7.3f %6.2f %8.3f %7.2f%%  %s\n",
+                scene, method, bounces, r.stats.totalS, r.stats.embreeBuildS, r.stats.traceS,
+                r.stats.renderS, r.stats.scatterS, r.cpuS, r.stats.totalS / base, err,
+                100 * missing, levels.c_str());
+    std::fflush(stdout);
+  };
+  {
+    const TriangleMesh mesh = makeGableScene();
+    const SensorConfig sensor = gableSensor();
+    const BounceRow mirror = measureBounces(renderer, mesh, sensor, "mirror", 2, runs);
+    const std::string name = concat("gable ", mesh.faces.size(), " tri, 0.1 m");
+    line(name.c_str(), "mirror", 2, mirror, mirror.stats.totalS, nullptr);
+    for (int n = 2; n <= 5; ++n)
+      line(name.c_str(), "traced", n, measureBounces(renderer, mesh, sensor, "traced", n, runs),
+           mirror.stats.totalS, nullptr);
+  }
+  {
+    const double theta = 35 * M_PI / 180;
+    const bool local = gLocalGround;
+    gLocalGround = true;
+    const TriangleMesh mesh = makeCity(550000, 2048 / std::sin(theta), 2048);
+    gLocalGround = local;
+    SensorConfig sensor;
+    sensor.incidenceDeg = 35;
+    sensor.oversampling = 1;
+    sensor.speckle = false;
+    sensor.materials = {SarMaterial{0.1, 1, 0.3, 0.2, 0}};
+    sensor.groundToleranceM = 0.5;  // the undulating grid is mirror ground (lisar run's default)
+    sensor.rows = sensor.cols = 2048;
+    sensor.azimuth0M = 0.5;
+    sensor.range0M = 0.5 - 20 * std::cos(theta);
+    const BounceRow reference = measureBounces(renderer, mesh, sensor, "traced", 5, 1);
+    const BounceRow mirror = measureBounces(renderer, mesh, sensor, "mirror", 2, runs);
+    const std::string name = concat("city ", mesh.faces.size(), " tri, 2048^2");
+    line(name.c_str(), "mirror", 2, mirror, mirror.stats.totalS, &reference.image);
+    const BounceRow single = measureBounces(renderer, mesh, sensor, "mirror", 1, runs);
+    line(name.c_str(), "none", 1, single, mirror.stats.totalS, &reference.image);
+    for (int n = 2; n <= 5; ++n)
+      line(name.c_str(), "traced", n, measureBounces(renderer, mesh, sensor, "traced", n, runs),
+           mirror.stats.totalS, &reference.image);
+  }
+}
+
+void writeGableFiles(const std::string& dir) {
+  ensureDirectory(dir);
+  writePly(dir + "/gable.ply", makeGableScene());
+  nlohmann::json sensor = {{"incidence_deg", 45},
+                           {"azimuth_spacing_m", 0.5},
+                           {"range_spacing_m", 0.5},
+                           {"oversampling", 5},
+                           {"speckle", false},
+                           {"materials",
+                            {{{"k", 0.1}, {"b", 1}, {"s", 0.3}, {"r", 0.1}},
+                             {{"k", 0.05}, {"b", 1}, {"s", 1.0}, {"r", 0.1}}}}};
+  writeFileAtomic(dir + "/sensor.json", sensor.dump(2) + "\n");
+  std::printf("wrote %s/gable.ply and %s/sensor.json\n", dir.c_str(), dir.c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool quick = false, knobs = false;
+  bool quick = false, knobs = false, bounces = false;
+  std::string gableDir;
   int runs = 3, gridRuns = 1;
   struct {
     std::size_t triangles = 0;
@@ -159,6 +335,10 @@ int main(int argc, char** argv) {
       quick = true;
     else if (!std::strcmp(argv[i], "--knobs"))
       knobs = true;
+    else if (!std::strcmp(argv[i], "--bounces"))
+      bounces = true;
+    else if (!std::strcmp(argv[i], "--gable-files") && i + 1 < argc)
+      gableDir = argv[++i];
     else if (!std::strcmp(argv[i], "--local-ground"))
       gLocalGround = true;
     else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc)
@@ -176,11 +356,24 @@ int main(int argc, char** argv) {
     else {
       std::fprintf(stderr,
                    "usage: bench_render [--quick] [--knobs] [--local-ground] [--runs N] [--grid-runs N] "
-                   "[--threads T] [--device I] [--case TRIANGLES SIZE K]\n");
+                   "[--threads T] [--device I] [--case TRIANGLES SIZE K] [--bounces] [--gable-files DIR]\n");
       return 2;
     }
   }
+  if (!gableDir.empty()) {
+    writeGableFiles(gableDir);
+    return 0;
+  }
   auto renderer = lisar::makeGlSarRenderer(options);
+  if (bounces) {
+    std::printf("renderer: %s\nload average %s; median of %d runs; seconds (render thread wall: "
+                "total, Embree build, trace, GL render, scatter; cpu = process CPU-s per render);"
+                "\nratio = total / the scene's mirror total; err_dB / missing against the "
+                "city's 5-bounce traced render\n",
+                renderer->description().c_str(), lisar::bench::loadAverage().c_str(), runs);
+    bounceTable(*renderer, runs);
+    return 0;
+  }
   std::printf(
       "renderer: %s\nmedian of %d runs (grid of curves: %d); seconds; ratio = total / total of "
       "the reference "
