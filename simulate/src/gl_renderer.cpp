@@ -1404,7 +1404,9 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     if (traced) {
       const auto trace0 = Clock::now();
       traceTile(tx, tw, th, y0);
-      stats.traceS += seconds(trace0, Clock::now());
+      const double traceSeconds = seconds(trace0, Clock::now());
+      stats.traceS += traceSeconds;
+      stats.scatterS -= traceSeconds;  // the scatter column without the tracing
     }
     visibleJob.join();
     if (peelJob) peelJob->join();

@@ -146,6 +146,13 @@ std::vector<std::string> applyQualityPreset(json& scene, const json& user) {
       "plane wave where its error stays below this share of a range pixel, exact elsewhere");
   if (level == 0) set("sensor", "double_bounce", false, "skipped for speed");
   if (level == 2) set("sensor", "double_bounce", true, "always modelled");
+  // Multi-bounce (issue 15; bench_render --bounces, 550k city against its 5-bounce traced
+  // render: the mirror 1.38 dB RMSE / 13 % of the energy missing, traced to 2 bounces 0.23 dB,
+  // to 4 bounces 0.01 dB, at about 3x the mirror's render time).
+  if (level == 2) {
+    set("sensor", "bounce_method", "traced", "specular paths traced (the mirror: 1.38 dB)");
+    set("sensor", "max_bounces", 4, "bounce levels up to 4 (2: 0.23 dB, 4: 0.01 dB)");
+  }
   return log;
 }
 
@@ -365,6 +372,11 @@ std::vector<std::string> applyTargetPlan(const TargetPlan& plan, const SceneFact
                part("double bounce")));
   else
     set("sensor", "double_bounce", false, concat("skipped, ", part("double bounce")));
+  // Issue 15: the ground mirror misses 1.38 dB against 5 traced bounces (bench_render
+  // --bounces, synthetic city); a tighter target traces the paths (not yet in the prediction).
+  if (hasWalls(f) && k.doubleBounce && plan.targetDb < 1.38)
+    set("sensor", "bounce_method", "traced",
+        "the ground mirror alone: 1.38 dB against 5 traced bounces (bench_render --bounces)");
   set("sensor", "psf", k.psf, concat(k.psf ? "modelled, " : "skipped, ", part("impulse response")));
   if (f.orbit)
     log.push_back(concat("acquisition geometry: ", k.exact ? "exact" : "plane wave", ", ",
