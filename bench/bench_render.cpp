@@ -3,7 +3,8 @@
 // the triangle count (0.1-5 M) x the image size (512^2-4096^2), the shadow / double-bounce knobs
 // and the oversampling. Goal (issue 7): 550k triangles at 2048 x 2048 in <= 1 s on a 2-core CPU
 // through llvmpipe.
-//   bench_render [--quick] [--knobs] [--local-ground] [--runs N] [--grid-runs N] [--threads T] [--device I]
+//   bench_render [--quick] [--knobs] [--local-ground] [--runs N] [--grid-runs N] [--threads T]
+//   [--device I]
 //                [--case TRIANGLES SIZE K] [--bounces] [--gable-files DIR]
 // --bounces (issue 15): the multi-bounce table instead: the 320k-triangle gable-roof scene at
 // 0.1 m sampling and the 550k city at 2048^2 (local ground), mirror vs traced, max_bounces 2..5,
@@ -27,8 +28,8 @@
 #include "lisar/core/error.hpp"
 #include "lisar/mesh/ply_io.hpp"
 #include "lisar/simulate/renderer.hpp"
-using lisar::bench::median;
 using lisar::bench::cpuSeconds;
+using lisar::bench::median;
 
 namespace {
 
@@ -96,8 +97,6 @@ struct Row {
   double cpuS = 0, wallS = 0;
 };
 
-
-
 Row measure(SarRenderer& renderer, std::size_t triangles, int size, int k, int runs,
             bool shadow = true, bool doubleBounce = true) {
   const double theta = 35 * M_PI / 180;
@@ -149,7 +148,8 @@ TriangleMesh makeGableScene() {
   const double cell = 0.5;
   auto terrain = [](double x, double y) { return 0.12 * std::sin(x * 0.11) * std::cos(y * 0.07); };
   for (int j = 0; j <= cells; ++j)
-    for (int i = 0; i <= cells; ++i) mesh.vertices.push_back({i * cell, j * cell, terrain(i * cell, j * cell)});
+    for (int i = 0; i <= cells; ++i)
+      mesh.vertices.push_back({i * cell, j * cell, terrain(i * cell, j * cell)});
   auto vid = [&](int i, int j) { return std::uint32_t(j * (cells + 1) + i); };
   for (int j = 0; j < cells; ++j)
     for (int i = 0; i < cells; ++i) {
@@ -253,8 +253,8 @@ std::pair<double, double> errorAgainst(const SarImage& image, const SarImage& re
 
 void bounceTable(SarRenderer& renderer, int runs) {
   std::printf("%-28s %-7s %2s %7s %7s %7s %7s %7s %7s %6s %8s %8s  %s\n", "scene", "method", "n",
-              "total", "embree", "trace", "render", "scatter", "cpu", "ratio", "err_dB",
-              "missing", "energy per bounce level (power x cell area)");
+              "total", "embree", "trace", "render", "scatter", "cpu", "ratio", "err_dB", "missing",
+              "energy per bounce level (power x cell area)");
   auto line = [&](const char* scene, const char* method, int bounces, const BounceRow& r,
                   double base, const SarImage* reference) {
     std::string levels;
@@ -354,9 +354,10 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--device") && i + 1 < argc)
       options.device = std::atoi(argv[++i]);
     else {
-      std::fprintf(stderr,
-                   "usage: bench_render [--quick] [--knobs] [--local-ground] [--runs N] [--grid-runs N] "
-                   "[--threads T] [--device I] [--case TRIANGLES SIZE K] [--bounces] [--gable-files DIR]\n");
+      std::fprintf(
+          stderr,
+          "usage: bench_render [--quick] [--knobs] [--local-ground] [--runs N] [--grid-runs N] "
+          "[--threads T] [--device I] [--case TRIANGLES SIZE K] [--bounces] [--gable-files DIR]\n");
       return 2;
     }
   }
@@ -366,11 +367,12 @@ int main(int argc, char** argv) {
   }
   auto renderer = lisar::makeGlSarRenderer(options);
   if (bounces) {
-    std::printf("renderer: %s\nload average %s; median of %d runs; seconds (render thread wall: "
-                "total, Embree build, trace, GL render, scatter; cpu = process CPU-s per render);"
-                "\nratio = total / the scene's mirror total; err_dB / missing against the "
-                "city's 5-bounce traced render\n",
-                renderer->description().c_str(), lisar::bench::loadAverage().c_str(), runs);
+    std::printf(
+        "renderer: %s\nload average %s; median of %d runs; seconds (render thread wall: "
+        "total, Embree build, trace, GL render, scatter; cpu = process CPU-s per render);"
+        "\nratio = total / the scene's mirror total; err_dB / missing against the "
+        "city's 5-bounce traced render\n",
+        renderer->description().c_str(), lisar::bench::loadAverage().c_str(), runs);
     bounceTable(*renderer, runs);
     return 0;
   }

@@ -51,7 +51,8 @@ lisar::tools::Action setup(CLI::App& sub) {
         stats.uploadS, stats.renderS, stats.readbackS, stats.scatterS, stats.renderer.c_str());
     // The bounce method (the "auto" finding included) and the energy per bounce level.
     std::string levels;
-    for (double e : stats.energyPerBounce) levels += (levels.empty() ? "" : ", ") + std::to_string(e);
+    for (double e : stats.energyPerBounce)
+      levels += (levels.empty() ? "" : ", ") + std::to_string(e);
     std::printf("simulate: bounces %s (%s), %s summation, energy per bounce level [%s]\n",
                 stats.bounceMethod.c_str(), stats.bounceReason.c_str(), sensor.summation.c_str(),
                 levels.c_str());

@@ -106,8 +106,8 @@ bool BounceTracer::occluded(const Vec3f& o, const Vec3f& d, float tNear) const {
 }
 
 int followSpecularPath(const BounceTracer& tracer, const SarGeometry& g, const Vec3& point,
-                       std::uint32_t primitive, double firstSlantRange, double tube,
-                       int maxBounces, bool coherent, BounceReturn* out) {
+                       std::uint32_t primitive, double firstSlantRange, double tube, int maxBounces,
+                       bool coherent, BounceReturn* out) {
   const BounceSurface& first = tracer.surface(primitive);
   double weight = first.reflect;
   if (!(weight > 0) || maxBounces < 2) return 0;
@@ -125,8 +125,8 @@ int followSpecularPath(const BounceTracer& tracer, const SarGeometry& g, const V
     const Vec3 origin{p[0] + kLeave * n[0], p[1] + kLeave * n[1], p[2] + kLeave * n[2]};
     std::uint32_t hit = 0;
     float t = 0;
-    if (!tracer.intersect(toFloat(origin), toFloat(w), 0.f,
-                          std::numeric_limits<float>::infinity(), &hit, &t))
+    if (!tracer.intersect(toFloat(origin), toFloat(w), 0.f, std::numeric_limits<float>::infinity(),
+                          &hit, &t))
       break;
     const Vec3 q{origin[0] + t * w[0], origin[1] + t * w[1], origin[2] + t * w[2]};
     path += std::sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) +
@@ -141,14 +141,12 @@ int followSpecularPath(const BounceTracer& tracer, const SarGeometry& g, const V
         Vec3 h{u[0] - w[0], u[1] - w[1], u[2] - w[2]};
         const double hl = std::sqrt(dot3(h, h));
         const double nh = hl > 0 ? std::clamp(dot3(n, h) / hl, 0.0, 1.0) : 0.0;
-        const double specular =
-            surface.s > 0 ? surface.s * std::pow(nh, double(surface.invR)) *
-                                std::sqrt(cosIn * cosOut) / cosIn
-                          : 0.0;
+        const double specular = surface.s > 0 ? surface.s * std::pow(nh, double(surface.invR)) *
+                                                    std::sqrt(cosIn * cosOut) / cosIn
+                                              : 0.0;
         const double diffuse =
             surface.k > 0 ? surface.k * std::pow(cosIn * cosOut, 0.5 * surface.b) / cosIn : 0.0;
-        const double power =
-            weight * (specularWeight * specular + diffuseWeight * diffuse) * tube;
+        const double power = weight * (specularWeight * specular + diffuseWeight * diffuse) * tube;
         if (power > 0) {
           BounceReturn& r = out[written++];
           r.level = level;
@@ -189,8 +187,8 @@ std::pair<std::size_t, std::size_t> facingSteepFaces(const BounceTracer& tracer,
     const Vec3 o{c[0] + kLeave * n[0], c[1] + kLeave * n[1], c[2] + kLeave * n[2]};
     std::uint32_t hit = 0;
     float t = 0;
-    if (tracer.intersect(toFloat(o), toFloat(w), 0.f, std::numeric_limits<float>::infinity(),
-                         &hit, &t) &&
+    if (tracer.intersect(toFloat(o), toFloat(w), 0.f, std::numeric_limits<float>::infinity(), &hit,
+                         &t) &&
         steep(hit))
       ++facing;
   }

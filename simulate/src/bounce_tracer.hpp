@@ -22,11 +22,11 @@ struct BounceSurface {
 
 // One return to the sensor of a traced path.
 struct BounceReturn {
-  int level = 0;         // 2 = double bounce, 3 = triple, ...
-  double azimuth = 0;    // mean of the entry and exit azimuths f.P (relative coordinates)
-  double slantRange = 0; // half the total path length, -u.P units (relative coordinates)
-  double power = 0;      // already weighted for the reciprocal order (see followSpecularPath)
-  double dominant = 0;   // the dominant (coherent) share of `power`
+  int level = 0;          // 2 = double bounce, 3 = triple, ...
+  double azimuth = 0;     // mean of the entry and exit azimuths f.P (relative coordinates)
+  double slantRange = 0;  // half the total path length, -u.P units (relative coordinates)
+  double power = 0;       // already weighted for the reciprocal order (see followSpecularPath)
+  double dominant = 0;    // the dominant (coherent) share of `power`
   std::uint32_t lastPrimitive = 0;
 };
 

@@ -267,10 +267,10 @@ void GlSarRenderer::ensureTargets(int width, int height) {
 }
 
 GlSarRenderer::BounceMethod GlSarRenderer::chooseBounceMethod(const TriangleMesh& mesh,
-                                                             const SensorConfig& sensor,
-                                                             const SarGeometry& g,
-                                                             const PreparedScene& scene,
-                                                             int threads, RenderStats& stats) {
+                                                              const SensorConfig& sensor,
+                                                              const SarGeometry& g,
+                                                              const PreparedScene& scene,
+                                                              int threads, RenderStats& stats) {
   const int bounces = sensor.bounces();
   if (bounces < 2) {
     stats.bounceMethod = "none";
@@ -320,8 +320,8 @@ GlSarRenderer::BounceMethod GlSarRenderer::chooseBounceMethod(const TriangleMesh
     stats.bounceReason = concat("auto: max_bounces ", bounces, " needs traced paths");
     return BounceMethod::Traced;
   }
-  const auto [facing, tested] = detail::facingSteepFaces(*tracer_, g, scene.vertices,
-                                                         scene.visibleIdx);
+  const auto [facing, tested] =
+      detail::facingSteepFaces(*tracer_, g, scene.vertices, scene.visibleIdx);
   if (facing > 0) {
     stats.bounceMethod = "traced";
     stats.bounceReason = concat("auto: ", facing, " of ", tested,
@@ -1212,7 +1212,8 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
               if (!id || !(tube[id - 1] > 0) || !(tracer_->surface(id - 1).reflect > 0)) continue;
               const double y = y0 + (j + 0.5) * view.dy;
               const double d = view.dLo + depthSpan * depths[at];
-              const Vec3 p{x * g.f[0] + y * g.e[0] - d * g.u[0], x * g.f[1] + y * g.e[1] - d * g.u[1],
+              const Vec3 p{x * g.f[0] + y * g.e[0] - d * g.u[0],
+                           x * g.f[1] + y * g.e[1] - d * g.u[1],
                            x * g.f[2] + y * g.e[2] - d * g.u[2]};
               const int n = detail::followSpecularPath(*tracer_, g, p, id - 1, d, tube[id - 1],
                                                        bounces, coherent, returns);
@@ -1226,8 +1227,8 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                   continue;
                 }
                 hits.push_back({std::size_t(row) * cols + std::size_t(col), float(r.power),
-                                float(r.dominant), float(rowX - row - 0.5),
-                                float(colX - col - 0.5), float(colX), std::uint8_t(r.level)});
+                                float(r.dominant), float(rowX - row - 0.5), float(colX - col - 0.5),
+                                float(colX), std::uint8_t(r.level)});
               }
             }
           }

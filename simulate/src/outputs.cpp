@@ -102,9 +102,9 @@ void writeSimulationOutputs(const std::filesystem::path& dir, const SarImage& im
   const int rows = image.grid.rows, cols = image.grid.cols;
   // `double` is always written (zero without double bounce: tiles of one batch share their
   // channels); the traced levels only when max_bounces reaches them.
-  std::vector<ExrLayer> channels = {
-      {"intensity", image.intensity.data()}, {"single", image.single.data()},
-      {"double", image.doubles.data()}};
+  std::vector<ExrLayer> channels = {{"intensity", image.intensity.data()},
+                                    {"single", image.single.data()},
+                                    {"double", image.doubles.data()}};
   const char* traced[] = {"triple", "bounce4", "bounce5"};
   for (int level = 3; level <= 5; ++level)
     if (image.bounceLayer(level)->size() == image.grid.cells() && image.grid.cells() > 0)

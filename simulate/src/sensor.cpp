@@ -258,8 +258,8 @@ SensorConfig parseSensor(const nlohmann::json& j, const std::string& context) {
                        "max_bounces ", s.maxBounces, " needs \"traced\" or \"auto\""));
   if (readOptional(j, "summation", text, context)) {
     if (text != "incoherent" && text != "coherent")
-      throw Error(concat(context, ": key 'summation': '", text,
-                         "' is not \"incoherent\" or \"coherent\""));
+      throw Error(
+          concat(context, ": key 'summation': '", text, "' is not \"incoherent\" or \"coherent\""));
     s.summation = text;
   }
   std::string comment;

@@ -57,12 +57,18 @@ void SarImage::allocate(const SarGrid& g) {
 
 std::vector<float>* SarImage::bounceLayer(int level) {
   switch (level) {
-    case 1: return &single;
-    case 2: return &doubles;
-    case 3: return &triple;
-    case 4: return &bounce4;
-    case 5: return &bounce5;
-    default: return nullptr;
+    case 1:
+      return &single;
+    case 2:
+      return &doubles;
+    case 3:
+      return &triple;
+    case 4:
+      return &bounce4;
+    case 5:
+      return &bounce5;
+    default:
+      return nullptr;
   }
 }
 

@@ -140,8 +140,8 @@ TEST(Bounces, TrihedralTripleBounceAtTheApex) {
   TriangleMesh mesh;
   const double a = 10, X = 100, Y = 50;
   addRectangle(mesh, X - a, Y, X, Y + a, 0, 0);
-  addQuad(mesh, {X, Y, 0}, {X, Y, a}, {X, Y + a, a}, {X, Y + a, 0}, 0);          // -x
-  addQuad(mesh, {X - a, Y, 0}, {X - a, Y, a}, {X, Y, a}, {X, Y, 0}, 0);          // +y
+  addQuad(mesh, {X, Y, 0}, {X, Y, a}, {X, Y + a, a}, {X, Y + a, 0}, 0);  // -x
+  addQuad(mesh, {X - a, Y, 0}, {X - a, Y, a}, {X, Y, a}, {X, Y, 0}, 0);  // +y
   SensorConfig sensor = quietSensor(35, 0.5);
   sensor.headingDeg = 45;
   sensor.doubleBounce = true;
@@ -380,9 +380,9 @@ TEST(Bounces, SameSeedSameImageAndAnyThreadCount) {
     for (auto layer : {&SarImage::intensity, &SarImage::single, &SarImage::doubles,
                        &SarImage::triple, &SarImage::dominant, &SarImage::count}) {
       ASSERT_EQ((a.*layer).size(), (other->*layer).size());
-      EXPECT_EQ(std::memcmp((a.*layer).data(), (other->*layer).data(),
-                            (a.*layer).size() * sizeof(float)),
-                0);
+      EXPECT_EQ(
+          std::memcmp((a.*layer).data(), (other->*layer).data(), (a.*layer).size() * sizeof(float)),
+          0);
     }
 }
 
@@ -399,8 +399,8 @@ TEST(Bounces, UtmOffsetChangesNothing) {
   const SarImage image = renderer().render(far, sensor);
   ASSERT_EQ(image.grid.rows, near.grid.rows);
   ASSERT_EQ(image.grid.cols, near.grid.cols);
-  for (auto layer : {&SarImage::single, &SarImage::doubles, &SarImage::intensity,
-                     &SarImage::dominant}) {
+  for (auto layer :
+       {&SarImage::single, &SarImage::doubles, &SarImage::intensity, &SarImage::dominant}) {
     float top = 0, diff = 0;
     for (std::size_t i = 0; i < (near.*layer).size(); ++i) {
       top = std::max(top, (near.*layer)[i]);
@@ -477,10 +477,10 @@ TEST(Bounces, SensorKeysAreCheckedNamingTheKey) {
             "s.json: key 'summation': 'phase' is not \"incoherent\" or \"coherent\"");
   EXPECT_EQ(error(R"({"incidence_deg": 30, "double_bounce": false, "max_bounces": 3})"),
             "s.json: key 'max_bounces': 3 contradicts 'double_bounce': false (use max_bounces 1)");
-  const SensorConfig s = parseSensor(
-      nlohmann::json::parse(R"({"incidence_deg": 30, "max_bounces": 4,
+  const SensorConfig s =
+      parseSensor(nlohmann::json::parse(R"({"incidence_deg": 30, "max_bounces": 4,
         "bounce_method": "traced", "summation": "coherent"})"),
-      "s.json");
+                  "s.json");
   EXPECT_EQ(s.bounces(), 4);
   const SensorConfig again = parseSensor(s.toJson(), "again");
   EXPECT_EQ(again.maxBounces, 4);

@@ -16,7 +16,7 @@ inline SarRenderer& renderer() {
 
 // An axis-aligned rectangle [x0, x1] x [y0, y1] at height z, normal up, as two triangles.
 inline void addRectangle(TriangleMesh& mesh, double x0, double y0, double x1, double y1, double z,
-                  int material = 0) {
+                         int material = 0) {
   const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
   mesh.vertices.insert(mesh.vertices.end(), {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}});
   mesh.faces.push_back({base, base + 1, base + 2});
@@ -27,7 +27,7 @@ inline void addRectangle(TriangleMesh& mesh, double x0, double y0, double x1, do
 
 // A quad from four corners (counter-clockwise seen from the side its normal points to).
 inline void addQuad(TriangleMesh& mesh, const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d,
-             int material) {
+                    int material) {
   const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
   mesh.vertices.insert(mesh.vertices.end(), {a, b, c, d});
   mesh.faces.push_back({base, base + 1, base + 2});
@@ -38,7 +38,7 @@ inline void addQuad(TriangleMesh& mesh, const Vec3& a, const Vec3& b, const Vec3
 
 // A closed box (4 walls + roof, outward normals) on [x0, x1] x [y0, y1], height h, on z = 0.
 inline void addBox(TriangleMesh& mesh, double x0, double y0, double x1, double y1, double h,
-            int material) {
+                   int material) {
   addQuad(mesh, {x0, y0, 0}, {x0, y0, h}, {x0, y1, h}, {x0, y1, 0}, material);  // west (-x)
   addQuad(mesh, {x1, y0, 0}, {x1, y1, 0}, {x1, y1, h}, {x1, y0, h}, material);  // east (+x)
   addQuad(mesh, {x0, y0, 0}, {x1, y0, 0}, {x1, y0, h}, {x0, y0, h}, material);  // south (-y)
