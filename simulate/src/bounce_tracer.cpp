@@ -105,29 +105,88 @@ bool BounceTracer::occluded(const Vec3f& o, const Vec3f& d, float tNear) const {
   return ray.tfar < 0;  // Embree sets tfar to -inf on a hit
 }
 
+void BounceTracer::intersectAll(std::vector<FirstSegment>& segments) const {
+  if (segments.empty()) return;
+  if (surfaces_.empty()) {
+    for (auto& s : segments) s.hit = false;
+    return;
+  }
+  std::vector<RTCRayHit> rays(segments.size());
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    RTCRayHit& rh = rays[i];
+    rh = RTCRayHit{};
+    const FirstSegment& s = segments[i];
+    rh.ray.org_x = s.origin[0], rh.ray.org_y = s.origin[1], rh.ray.org_z = s.origin[2];
+    rh.ray.dir_x = s.dir[0], rh.ray.dir_y = s.dir[1], rh.ray.dir_z = s.dir[2];
+    rh.ray.tnear = 0.f;
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.mask = ~0u;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect1M(static_cast<RTCScene>(scene_), &context, rays.data(), unsigned(rays.size()),
+                 sizeof(RTCRayHit));
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    segments[i].hit = rays[i].hit.geomID != RTC_INVALID_GEOMETRY_ID;
+    segments[i].primitive = rays[i].hit.primID;
+    segments[i].t = rays[i].ray.tfar;
+  }
+}
+
+namespace {
+// The sensor's side of a first hit's surface and the specular reflection of -u in it.
+void firstReflection(const BounceSurface& surface, const Vec3& u, Vec3& n, Vec3& w) {
+  n = normalOf(surface);
+  if (dot3(n, u) < 0) n = {-n[0], -n[1], -n[2]};
+  w = {-u[0], -u[1], -u[2]};
+  const double wn = dot3(w, n);
+  for (int i = 0; i < 3; ++i) w[i] -= 2 * wn * n[i];
+}
+}  // namespace
+
+bool firstSegment(const BounceTracer& tracer, const SarGeometry& g, const Vec3& point,
+                  std::uint32_t primitive, FirstSegment* segment) {
+  const BounceSurface& first = tracer.surface(primitive);
+  if (!(first.reflect > 0)) return false;
+  Vec3 n, w;
+  firstReflection(first, g.u, n, w);
+  segment->origin =
+      toFloat({point[0] + kLeave * n[0], point[1] + kLeave * n[1], point[2] + kLeave * n[2]});
+  segment->dir = toFloat(w);
+  return true;
+}
+
 int followSpecularPath(const BounceTracer& tracer, const SarGeometry& g, const Vec3& point,
                        std::uint32_t primitive, double firstSlantRange, double tube, int maxBounces,
-                       bool coherent, BounceReturn* out) {
+                       bool coherent, BounceReturn* out, const FirstSegment* known) {
   const BounceSurface& first = tracer.surface(primitive);
   double weight = first.reflect;
   if (!(weight > 0) || maxBounces < 2) return 0;
   const double specularWeight = coherent ? 2 : 1, diffuseWeight = coherent ? 4 : 2;
   const Vec3& u = g.u;
-  Vec3 n = normalOf(first);
-  if (dot3(n, u) < 0) n = {-n[0], -n[1], -n[2]};  // the side the sensor sees
-  Vec3 w{-u[0], -u[1], -u[2]}, p = point;
+  Vec3 n, w, p = point;
+  firstReflection(first, u, n, w);  // the side the sensor sees, and the first reflection
   const double entryAzimuth = g.azimuth(point);
   double path = firstSlantRange;
   int written = 0;
   for (int level = 2; level <= maxBounces; ++level) {
-    const double wn = dot3(w, n);
-    for (int i = 0; i < 3; ++i) w[i] -= 2 * wn * n[i];  // specular reflection
+    if (level > 2) {
+      const double wn = dot3(w, n);
+      for (int i = 0; i < 3; ++i) w[i] -= 2 * wn * n[i];  // specular reflection
+    }
     const Vec3 origin{p[0] + kLeave * n[0], p[1] + kLeave * n[1], p[2] + kLeave * n[2]};
     std::uint32_t hit = 0;
     float t = 0;
-    if (!tracer.intersect(toFloat(origin), toFloat(w), 0.f, std::numeric_limits<float>::infinity(),
-                          &hit, &t))
+    if (level == 2 && known) {
+      if (!known->hit) break;
+      hit = known->primitive, t = known->t;
+    } else if (!tracer.intersect(toFloat(origin), toFloat(w), 0.f,
+                                 std::numeric_limits<float>::infinity(), &hit, &t)) {
       break;
+    }
     const Vec3 q{origin[0] + t * w[0], origin[1] + t * w[1], origin[2] + t * w[2]};
     path += std::sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) +
                       (q[2] - p[2]) * (q[2] - p[2]));

@@ -30,6 +30,15 @@ struct BounceReturn {
   std::uint32_t lastPrimitive = 0;
 };
 
+// The first reflected segment of a first hit (origin and direction in float, as traced), and
+// its hit once BounceTracer::intersectAll has run.
+struct FirstSegment {
+  std::array<float, 3> origin{}, dir{};
+  bool hit = false;
+  std::uint32_t primitive = 0;
+  float t = 0;
+};
+
 class BounceTracer {
  public:
   BounceTracer();
@@ -47,6 +56,9 @@ class BounceTracer {
                  float tFar, std::uint32_t* primitive, float* t) const;
   bool occluded(const std::array<float, 3>& origin, const std::array<float, 3>& dir,
                 float tNear) const;
+  // The nearest hits of many segments at once (Embree's stream API, coherent: the first
+  // segments of neighbouring samples are nearly parallel).
+  void intersectAll(std::vector<FirstSegment>& segments) const;
   const BounceSurface& surface(std::uint32_t primitive) const { return surfaces_[primitive]; }
 
  private:
@@ -70,10 +82,17 @@ class BounceTracer {
 // here: weights (specular, diffuse) = (1, 2) incoherent, (2, 4) coherent (the two orders in
 // phase). `tube` is the first hit's share of the sensor's beam (projected area / cell area).
 // Returns the number of returns written (at most maxBounces - 1).
+// `first`, when given, is the path's first segment with its hit already found (firstSegment
+// + intersectAll); else the path traces it itself.
 int followSpecularPath(const BounceTracer& tracer, const SarGeometry& g,
                        const std::array<double, 3>& point, std::uint32_t primitive,
                        double firstSlantRange, double tube, int maxBounces, bool coherent,
-                       BounceReturn* out);
+                       BounceReturn* out, const FirstSegment* first = nullptr);
+// The first reflected segment of a first hit on `primitive` at `point`; false when the surface
+// reflects nothing (R = 0), then there is no path.
+bool firstSegment(const BounceTracer& tracer, const SarGeometry& g,
+                  const std::array<double, 3>& point, std::uint32_t primitive,
+                  FirstSegment* segment);
 
 // The "auto" bounce method's test: the steep faces (|n_z| < 0.5) whose specular reflection of
 // the sensor's ray, cast from their centroid, meets another steep face (facade to facade, or a

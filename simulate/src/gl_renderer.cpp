@@ -177,6 +177,7 @@ class GlSarRenderer final : public SarRenderer {
   BounceMethod chooseBounceMethod(const TriangleMesh& mesh, const SensorConfig& sensor,
                                   const SarGeometry& g, const PreparedScene& scene, int threads,
                                   RenderStats& stats);
+  void finishLayers(SarImage& image, const SensorConfig& sensor, double originZ, int threads);
 
   GlRendererOptions options_;
   std::unique_ptr<detail::BounceTracer> tracer_;
@@ -563,45 +564,32 @@ std::uint32_t countSamples(const PreparedScene& scene, const std::array<std::uin
   return static_cast<std::uint32_t>(std::min<std::uint64_t>(count, 0xFFFFFFFFu));
 }
 
-SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sensor,
-                               RenderStats* statsOut) {
-  const auto start = Clock::now();
-  RenderStats stats;
-  stats.renderer = context_.renderer();
-  stats.triangles = mesh.faces.size();
-  const SarGeometry g(sensor);
+// The sampling lattice, step 1: the sample spacing. k per azimuth cell exactly; in elevation
+// enough that ground (range per elevation tan theta) and walls (cot theta) both get k samples
+// per range cell, but at most 16 k on the ground so that steep incidence stays affordable.
+View sampleSpacing(const SensorConfig& sensor, const SarGeometry& g) {
   const int k = sensor.oversampling;
   const double da = sensor.azimuthSpacingM, dr = sensor.rangeSpacingM, s = g.rangeScale;
-
-  // Sampling: k per azimuth cell exactly; in elevation enough that ground (range per elevation
-  // tan theta) and walls (cot theta) both get k samples per range cell, but at most 16 k on the
-  // ground so that steep incidence stays affordable.
   View view;
   view.dx = da / k;
   const double slantSpacing = dr / s, tanT = std::tan(g.theta), cotT = 1.0 / tanT;
   view.dy = slantSpacing / (k * std::max(tanT, cotT));
   view.dy = std::max(view.dy, slantSpacing * cotT / (16.0 * k));
+  return view;
+}
 
-  const auto p0 = Clock::now();
-  const int threads = options_.threads > 0 ? options_.threads
-                                           : int(std::max(1u, std::thread::hardware_concurrency()));
-  PreparedScene scene = prepare(mesh, sensor, g, view, da * dr, dr, threads);
-  stats.prepareS = seconds(p0, Clock::now());
-  stats.degenerate = scene.degenerate;
-  stats.groundFaces = scene.ground;
+// The sampling lattice, step 2: the grid (explicit, or the scene's bounds incl. the mirrored
+// vertices' foot ranges when `mirrorBounds`) and the view's extent and depth range on it.
+SarGrid frameView(const TriangleMesh& mesh, const SensorConfig& sensor, const SarGeometry& g,
+                  const PreparedScene& scene, bool mirrorBounds, View& view) {
+  const int k = sensor.oversampling;
+  const double da = sensor.azimuthSpacingM, dr = sensor.rangeSpacingM, s = g.rangeScale;
   const Vec3& o = scene.origin;
   const double aO = g.azimuth(o), dO = g.slantRange(o);
-  const BounceMethod method = chooseBounceMethod(mesh, sensor, g, scene, threads, stats);
-
   // Bounds of the view (relative) and of the grid (absolute), mirrored vertices included.
   double xMin = INFINITY, xMax = -INFINITY, yMin = INFINITY, yMax = -INFINITY, dMin = INFINITY,
          dMax = -INFINITY, rMin = INFINITY, rMax = -INFINITY;
   const std::size_t nv = mesh.vertices.size();
-  // (The mirrored vertices bound the view whatever the bounce method, so that the single
-  // bounce is sampled alike by every method.)
-  const bool mirrorBounds = sensor.bounces() >= 2 && !scene.doubleFace.empty();
-  const bool mirror = mirrorBounds && method == BounceMethod::Mirror;
-  const bool traced = method == BounceMethod::Traced && !scene.visibleFace.empty();
   for (std::size_t i = 0; i < nv; ++i) {
     for (int m = 0; m < (mirrorBounds ? 2 : 1); ++m) {
       Vec3 p{scene.vertices[3 * i], scene.vertices[3 * i + 1], scene.vertices[3 * i + 2]};
@@ -657,6 +645,82 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   if (double(view.rows) * double(view.cols) > 1e11)
     throw Error(concat("simulate: the sensor view needs ", view.cols, " x ", view.rows,
                        " samples; lower the oversampling or coarsen the spacing"));
+  return grid;
+}
+
+// The layers from the sums (per cell: any split of the cells gives the same bits): intensity
+// = the bounce levels' sum, the dominant share (the coherent sums' with coherent summation),
+// shadow, layover, means of incidence and height, counts, sub-pixel offsets.
+void GlSarRenderer::finishLayers(SarImage& image, const SensorConfig& sensor, double originZ,
+                                 int threads) {
+  const int bounces = sensor.bounces();
+  const bool coherent = sensor.summation == "coherent";
+  const bool subpixel = !image.azimuthOffset.empty();
+  const std::size_t cells = image.grid.cells();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  detail::parallelRanges(threads, cells, 4096, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t c = b; c < e; ++c) {
+      image.dominant[c] += image.intensity[c];  // the multi-bounce dominant share
+      float sum = image.single[c] + image.doubles[c];
+      for (int level = 3; level <= bounces; ++level) sum += (*image.bounceLayer(level))[c];
+      image.intensity[c] = sum;
+      if (coherent) {
+        // The coherent sum of the cell's returns is its deterministic (dominant) part: n equal
+        // phases give all of their power, random phases about one return's share (the
+        // speckle). Single and multiple bounces are taken apart (|Z|^2 / n of a mixed sum
+        // would dilute a corner's in-phase returns with the plates' random ones).
+        double coherentPower = 0;
+        for (int q = 0; q < 2; ++q) {
+          const double re = acc_.coherentRe[q][c], im = acc_.coherentIm[q][c];
+          const double n = acc_.coherentN[q][c];
+          if (n > 0) coherentPower += (re * re + im * im) / n;
+        }
+        image.dominant[c] = float(std::min<double>(sum, coherentPower));
+      }
+      image.shadow[c] = acc_.occluded[c] ? 1.f - std::min(1.f, image.shadow[c]) : 0.f;
+      image.layover[c] = std::min(1.f, image.layover[c]);
+      const float n = image.count[c];
+      image.incidence[c] = n > 0 ? image.incidence[c] / n : nan;
+      image.height[c] = n > 0 ? static_cast<float>(originZ + image.height[c] / double(n)) : nan;
+      image.count[c] = n + acc_.countDouble[c];
+      if (subpixel) {
+        const float p = image.intensity[c];
+        image.azimuthOffset[c] = p > 0 ? (image.azimuthOffset[c] + acc_.doubleAzimuth[c]) / p : 0.f;
+        image.rangeOffset[c] = p > 0 ? (image.rangeOffset[c] + acc_.doubleRange[c]) / p : 0.f;
+      }
+    }
+  });
+}
+
+SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sensor,
+                               RenderStats* statsOut) {
+  const auto start = Clock::now();
+  RenderStats stats;
+  stats.renderer = context_.renderer();
+  stats.triangles = mesh.faces.size();
+  const SarGeometry g(sensor);
+  const int k = sensor.oversampling;
+  const double da = sensor.azimuthSpacingM, dr = sensor.rangeSpacingM, s = g.rangeScale;
+
+  View view = sampleSpacing(sensor, g);
+
+  const auto p0 = Clock::now();
+  const int threads = options_.threads > 0 ? options_.threads
+                                           : int(std::max(1u, std::thread::hardware_concurrency()));
+  PreparedScene scene = prepare(mesh, sensor, g, view, da * dr, dr, threads);
+  stats.prepareS = seconds(p0, Clock::now());
+  stats.degenerate = scene.degenerate;
+  stats.groundFaces = scene.ground;
+  const Vec3& o = scene.origin;
+  const BounceMethod method = chooseBounceMethod(mesh, sensor, g, scene, threads, stats);
+
+  // (The mirrored vertices bound the view whatever the bounce method, so that the single
+  // bounce is sampled alike by every method.)
+  const bool mirrorBounds = sensor.bounces() >= 2 && !scene.doubleFace.empty();
+  const bool mirror = mirrorBounds && method == BounceMethod::Mirror;
+  const bool traced = method == BounceMethod::Traced && !scene.visibleFace.empty();
+  const SarGrid grid = frameView(mesh, sensor, g, scene, mirrorBounds, view);
+  const std::size_t nv = mesh.vertices.size();
   stats.viewCols = view.cols;
   stats.viewRows = view.rows;
 
@@ -1204,19 +1268,40 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
           detail::BounceReturn returns[4];
           const std::uint32_t* ids = acc_.ids[0].data();
           const float* depths = acc_.depths[0].data();
+          // Per view column: the first segments of its samples traced together (Embree's
+          // coherent stream: one column's rays are nearly parallel), then each path on its own.
+          // The grouping is by column, so it does not depend on the number of threads.
+          struct Start {
+            Vec3 p;
+            double d;
+            std::uint32_t entry;
+          };
+          std::vector<Start> starts;
+          std::vector<detail::FirstSegment> segments;
           for (std::size_t i = b; i < e; ++i) {
             const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
+            starts.clear();
+            segments.clear();
             for (int j = 0; j < th; ++j) {
               const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
               const std::uint32_t id = ids[at];
-              if (!id || !(tube[id - 1] > 0) || !(tracer_->surface(id - 1).reflect > 0)) continue;
+              if (!id || !(tube[id - 1] > 0)) continue;
               const double y = y0 + (j + 0.5) * view.dy;
               const double d = view.dLo + depthSpan * depths[at];
               const Vec3 p{x * g.f[0] + y * g.e[0] - d * g.u[0],
                            x * g.f[1] + y * g.e[1] - d * g.u[1],
                            x * g.f[2] + y * g.e[2] - d * g.u[2]};
-              const int n = detail::followSpecularPath(*tracer_, g, p, id - 1, d, tube[id - 1],
-                                                       bounces, coherent, returns);
+              detail::FirstSegment segment;
+              if (!detail::firstSegment(*tracer_, g, p, id - 1, &segment)) continue;
+              starts.push_back({p, d, id - 1});
+              segments.push_back(segment);
+            }
+            tracer_->intersectAll(segments);
+            for (std::size_t q0 = 0; q0 < starts.size(); ++q0) {
+              const Start& first = starts[q0];
+              const int n = detail::followSpecularPath(*tracer_, g, first.p, first.entry, first.d,
+                                                       tube[first.entry], bounces, coherent,
+                                                       returns, &segments[q0]);
               for (int q = 0; q < n; ++q) {
                 const detail::BounceReturn& r = returns[q];
                 const double rowX = (r.azimuth - view.xLo) / da;
@@ -1434,39 +1519,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
 
   // Layers from the sums (per cell: any split of the cells gives the same bits).
   const auto l0 = Clock::now();
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  detail::parallelRanges(threads, cells, 4096, [&](int, std::size_t b, std::size_t e) {
-    for (std::size_t c = b; c < e; ++c) {
-      image.dominant[c] += image.intensity[c];  // the multi-bounce dominant share
-      float sum = image.single[c] + image.doubles[c];
-      for (int level = 3; level <= bounces; ++level) sum += (*image.bounceLayer(level))[c];
-      image.intensity[c] = sum;
-      if (coherent) {
-        // The coherent sum of the cell's returns is its deterministic (dominant) part: n equal
-        // phases give all of their power, random phases about one return's share (the
-        // speckle). Single and multiple bounces are taken apart (|Z|^2 / n of a mixed sum
-        // would dilute a corner's in-phase returns with the plates' random ones).
-        double coherentPower = 0;
-        for (int q = 0; q < 2; ++q) {
-          const double re = acc_.coherentRe[q][c], im = acc_.coherentIm[q][c];
-          const double n = acc_.coherentN[q][c];
-          if (n > 0) coherentPower += (re * re + im * im) / n;
-        }
-        image.dominant[c] = float(std::min<double>(sum, coherentPower));
-      }
-      image.shadow[c] = acc_.occluded[c] ? 1.f - std::min(1.f, image.shadow[c]) : 0.f;
-      image.layover[c] = std::min(1.f, image.layover[c]);
-      const float n = image.count[c];
-      image.incidence[c] = n > 0 ? image.incidence[c] / n : nan;
-      image.height[c] = n > 0 ? static_cast<float>(o[2] + image.height[c] / double(n)) : nan;
-      image.count[c] = n + acc_.countDouble[c];
-      if (subpixel) {
-        const float p = image.intensity[c];
-        image.azimuthOffset[c] = p > 0 ? (image.azimuthOffset[c] + acc_.doubleAzimuth[c]) / p : 0.f;
-        image.rangeOffset[c] = p > 0 ? (image.rangeOffset[c] + acc_.doubleRange[c]) / p : 0.f;
-      }
-    }
-  });
+  finishLayers(image, sensor, o[2], threads);
   for (const auto& perRow : acc_.rowOutside)
     for (double v : perRow) stats.energyOutsideGrid += v;
   stats.energyOutsideGrid += tracedOutside;
