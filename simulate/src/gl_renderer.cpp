@@ -648,6 +648,119 @@ SarGrid frameView(const TriangleMesh& mesh, const SensorConfig& sensor, const Sa
   return grid;
 }
 
+// A traced return placed in the grid: its cell, power, dominant share, sub-pixel offsets and
+// fractional range column (for the phase), bounce level.
+struct TracedHit {
+  std::size_t cell;
+  float power, dominant, azimuthOffset, rangeOffset, columnX;
+  std::uint8_t level;
+};
+
+// One view tile's visible-pass read-back (tile origin tx, size tw x th, y0 its first row's
+// elevation edge).
+struct TracedTile {
+  long long tx;
+  int tw, th;
+  double y0;
+  const std::uint32_t* ids;
+  const float* depths;
+};
+
+// Traced bounces of one tile (no GL): every visible sample's specular path (bounce_tracer.hpp),
+// on `threads` ranges of view columns; range c collects its returns in sample order into
+// hits[c] (and the power beyond the grid into outside[c]). Per view column, the first segments
+// of its samples are traced together (Embree's coherent stream: one column's rays are nearly
+// parallel), then each path on its own; the grouping is by column, so it does not depend on
+// the number of threads.
+void tracedReturnsOfTile(const detail::BounceTracer& tracer, const SarGeometry& g, const View& view,
+                         const SarGrid& grid, const std::vector<float>& tube, int bounces,
+                         bool coherent, int threads, const TracedTile& tile,
+                         std::vector<std::vector<TracedHit>>& hitsOf,
+                         std::vector<double>& outside) {
+  for (auto& hits : hitsOf) hits.clear();
+  std::fill(outside.begin(), outside.end(), 0.0);
+  const double depthSpan = view.dHi - view.dLo, da = grid.azimuthSpacingM, dr = grid.rangeSpacingM,
+               s = g.rangeScale;
+  const std::size_t cols = std::size_t(grid.cols);
+  detail::parallelRanges(
+      threads, std::size_t(tile.tw), 1, [&](int chunk, std::size_t b, std::size_t e) {
+        auto& hits = hitsOf[std::size_t(chunk)];
+        detail::BounceReturn returns[4];
+        struct Start {
+          Vec3 p;
+          double d;
+          std::uint32_t entry;
+        };
+        std::vector<Start> starts;
+        std::vector<detail::FirstSegment> segments;
+        for (std::size_t i = b; i < e; ++i) {
+          const double x = view.xLo + (double(tile.tx) + double(i) + 0.5) * view.dx;
+          starts.clear();
+          segments.clear();
+          for (int j = 0; j < tile.th; ++j) {
+            const std::size_t at = std::size_t(j) * std::size_t(tile.tw) + i;
+            const std::uint32_t id = tile.ids[at];
+            if (!id || !(tube[id - 1] > 0)) continue;
+            const double y = tile.y0 + (j + 0.5) * view.dy;
+            const double d = view.dLo + depthSpan * tile.depths[at];
+            const Vec3 p{x * g.f[0] + y * g.e[0] - d * g.u[0], x * g.f[1] + y * g.e[1] - d * g.u[1],
+                         x * g.f[2] + y * g.e[2] - d * g.u[2]};
+            detail::FirstSegment segment;
+            if (!detail::firstSegment(tracer, g, p, id - 1, &segment)) continue;
+            starts.push_back({p, d, id - 1});
+            segments.push_back(segment);
+          }
+          tracer.intersectAll(segments);
+          for (std::size_t q0 = 0; q0 < starts.size(); ++q0) {
+            const Start& first = starts[q0];
+            const int n = detail::followSpecularPath(tracer, g, first.p, first.entry, first.d,
+                                                     tube[first.entry], bounces, coherent, returns,
+                                                     &segments[q0]);
+            for (int q = 0; q < n; ++q) {
+              const detail::BounceReturn& r = returns[q];
+              const double rowX = (r.azimuth - view.xLo) / da;
+              const double colX = (s * r.slantRange - view.rangeEdgeRel) / dr;
+              const double row = std::floor(rowX), col = std::floor(colX);
+              if (!(row >= 0 && row < double(grid.rows) && col >= 0 && col < double(cols))) {
+                outside[std::size_t(chunk)] += r.power * da * dr;
+                continue;
+              }
+              hits.push_back({std::size_t(row) * cols + std::size_t(col), float(r.power),
+                              float(r.dominant), float(rowX - row - 0.5), float(colX - col - 0.5),
+                              float(colX), std::uint8_t(r.level)});
+            }
+          }
+        }
+      });
+}
+
+// Adds the traced returns to the layers, range by range in order (the serial order: the same
+// bits for any number of threads); returns their number.
+std::size_t addTracedHits(const std::vector<std::vector<TracedHit>>& hitsOf, bool coherent,
+                          double phasePerPixel, SarImage& image, Accumulators& acc) {
+  const bool subpixel = !image.azimuthOffset.empty();
+  std::size_t n = 0;
+  for (const auto& hits : hitsOf) {
+    for (const TracedHit& h : hits) {
+      (*image.bounceLayer(h.level))[h.cell] += h.power;
+      image.intensity[h.cell] += h.dominant;  // the dominant share, as the mirror's
+      acc.countDouble[h.cell] += 1.f;
+      if (subpixel) {
+        acc.doubleAzimuth[h.cell] += h.power * h.azimuthOffset;
+        acc.doubleRange[h.cell] += h.power * h.rangeOffset;
+      }
+      if (coherent) {
+        const double a = std::sqrt(double(h.power)), phase = phasePerPixel * double(h.columnX);
+        acc.coherentRe[1][h.cell] += float(a * std::cos(phase));
+        acc.coherentIm[1][h.cell] += float(a * std::sin(phase));
+        acc.coherentN[1][h.cell] += 1.f;
+      }
+    }
+    n += hits.size();
+  }
+  return n;
+}
+
 // The layers from the sums (per cell: any split of the cells gives the same bits): intensity
 // = the bounce levels' sum, the dominant share (the coherent sums' with coherent summation),
 // shadow, layover, means of incidence and height, counts, sub-pixel offsets.
@@ -1247,96 +1360,17 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     return 0;
   };
 
-  // Traced bounces of one tile: every visible sample's specular path (bounce_tracer.hpp), on
-  // `threads` ranges of view columns, each collecting its returns in sample order; they are
-  // added in range order (the serial order: the same bits for any number of threads).
-  struct TracedHit {
-    std::size_t cell;
-    float power, dominant, azimuthOffset, rangeOffset, columnX;
-    std::uint8_t level;
-  };
+  // Traced bounces (tracedReturnsOfTile, addTracedHits): per tile, after its visible pass.
   std::vector<std::vector<TracedHit>> tracedHits(std::size_t(std::max(1, threads)));
+  std::vector<double> tracedOutsideOf(tracedHits.size(), 0.0);
   double tracedOutside = 0;
   const int bounces = sensor.bounces();
   auto traceTile = [&](long long tx, int tw, int th, double y0) {
-    for (auto& hits : tracedHits) hits.clear();
-    std::vector<double> outside(tracedHits.size(), 0.0);
-    const double depthSpan = view.dHi - view.dLo;
-    detail::parallelRanges(
-        threads, std::size_t(tw), 1, [&](int chunk, std::size_t b, std::size_t e) {
-          auto& hits = tracedHits[std::size_t(chunk)];
-          detail::BounceReturn returns[4];
-          const std::uint32_t* ids = acc_.ids[0].data();
-          const float* depths = acc_.depths[0].data();
-          // Per view column: the first segments of its samples traced together (Embree's
-          // coherent stream: one column's rays are nearly parallel), then each path on its own.
-          // The grouping is by column, so it does not depend on the number of threads.
-          struct Start {
-            Vec3 p;
-            double d;
-            std::uint32_t entry;
-          };
-          std::vector<Start> starts;
-          std::vector<detail::FirstSegment> segments;
-          for (std::size_t i = b; i < e; ++i) {
-            const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
-            starts.clear();
-            segments.clear();
-            for (int j = 0; j < th; ++j) {
-              const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
-              const std::uint32_t id = ids[at];
-              if (!id || !(tube[id - 1] > 0)) continue;
-              const double y = y0 + (j + 0.5) * view.dy;
-              const double d = view.dLo + depthSpan * depths[at];
-              const Vec3 p{x * g.f[0] + y * g.e[0] - d * g.u[0],
-                           x * g.f[1] + y * g.e[1] - d * g.u[1],
-                           x * g.f[2] + y * g.e[2] - d * g.u[2]};
-              detail::FirstSegment segment;
-              if (!detail::firstSegment(*tracer_, g, p, id - 1, &segment)) continue;
-              starts.push_back({p, d, id - 1});
-              segments.push_back(segment);
-            }
-            tracer_->intersectAll(segments);
-            for (std::size_t q0 = 0; q0 < starts.size(); ++q0) {
-              const Start& first = starts[q0];
-              const int n = detail::followSpecularPath(*tracer_, g, first.p, first.entry, first.d,
-                                                       tube[first.entry], bounces, coherent,
-                                                       returns, &segments[q0]);
-              for (int q = 0; q < n; ++q) {
-                const detail::BounceReturn& r = returns[q];
-                const double rowX = (r.azimuth - view.xLo) / da;
-                const double colX = (s * r.slantRange - view.rangeEdgeRel) / dr;
-                const double row = std::floor(rowX), col = std::floor(colX);
-                if (!(row >= 0 && row < double(rows) && col >= 0 && col < double(cols))) {
-                  outside[std::size_t(chunk)] += r.power * da * dr;
-                  continue;
-                }
-                hits.push_back({std::size_t(row) * cols + std::size_t(col), float(r.power),
-                                float(r.dominant), float(rowX - row - 0.5), float(colX - col - 0.5),
-                                float(colX), std::uint8_t(r.level)});
-              }
-            }
-          }
-        });
-    for (std::size_t chunk = 0; chunk < tracedHits.size(); ++chunk) {
-      for (const TracedHit& h : tracedHits[chunk]) {
-        (*image.bounceLayer(h.level))[h.cell] += h.power;
-        image.intensity[h.cell] += h.dominant;  // the dominant share, as the mirror's
-        acc_.countDouble[h.cell] += 1.f;
-        if (subpixel) {
-          acc_.doubleAzimuth[h.cell] += h.power * h.azimuthOffset;
-          acc_.doubleRange[h.cell] += h.power * h.rangeOffset;
-        }
-        if (coherent) {
-          const double a = std::sqrt(double(h.power)), phase = phasePerPixel * double(h.columnX);
-          acc_.coherentRe[1][h.cell] += float(a * std::cos(phase));
-          acc_.coherentIm[1][h.cell] += float(a * std::sin(phase));
-          acc_.coherentN[1][h.cell] += 1.f;
-        }
-      }
-      stats.tracedReturns += tracedHits[chunk].size();
-      tracedOutside += outside[chunk];
-    }
+    const TracedTile readBack{tx, tw, th, y0, acc_.ids[0].data(), acc_.depths[0].data()};
+    tracedReturnsOfTile(*tracer_, g, view, grid, tube, bounces, coherent, threads, readBack,
+                        tracedHits, tracedOutsideOf);
+    stats.tracedReturns += addTracedHits(tracedHits, coherent, phasePerPixel, image, acc_);
+    for (double v : tracedOutsideOf) tracedOutside += v;
   };
 
   forEachTile([&](long long tx, long long ty, int tw, int th, double y0) {
