@@ -149,7 +149,7 @@ std::vector<std::string> applyQualityPreset(json& scene, const json& user) {
   // Multi-bounce (issue 15; bench_render --bounces, 550k city against its 5-bounce traced
   // render: the mirror 1.38 dB RMSE / 13 % of the energy missing, traced to 2 bounces 0.23 dB,
   // to 4 bounces 0.01 dB, at about 3x the mirror's render time).
-  if (level == 2) {
+  if (level == 2 && scene["sensor"].value("double_bounce", true)) {
     set("sensor", "bounce_method", "traced", "specular paths traced (the mirror: 1.38 dB)");
     set("sensor", "max_bounces", 4, "bounce levels up to 4 (2: 0.23 dB, 4: 0.01 dB)");
   }
@@ -793,7 +793,8 @@ class SimulateStage final : public Stage {
                             sensor.psfThreshold, ", nothing spread");
     }
     return concat(image.grid.rows, " x ", image.grid.cols, " pixels, ", stats.triangles,
-                  " triangles, ", c.acquisition.geometryNote, "; ", doubleBounce, "; ", psf);
+                  " triangles, ", c.acquisition.geometryNote, "; ", doubleBounce, "; ", psf,
+                  "; bounces ", stats.bounceMethod, " (", stats.bounceReason, ")");
   }
 };
 
