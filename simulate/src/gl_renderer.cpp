@@ -178,11 +178,19 @@ class GlSarRenderer final : public SarRenderer {
                                   const SarGeometry& g, const PreparedScene& scene, int threads,
                                   RenderStats& stats);
   void finishLayers(SarImage& image, const SensorConfig& sensor, double originZ, int threads);
+  // One GL pass over a view tile (its viewport and clip matrix set): clear, draw `count`
+  // indices of `indexBuffer` (the shadow pass with the peel test against the visible pass's
+  // depth; the mirrored pass mirrored, ids from kMirroredBit), read ids and depths back into
+  // the pass's slot of the accumulators.
+  enum class Pass { Visible = 0, Shadow = 1, Mirrored = 2 };
+  void drawPass(Pass pass, GLuint indexBuffer, std::size_t count, int tw, int th,
+                RenderStats& stats);
 
   GlRendererOptions options_;
   std::unique_ptr<detail::BounceTracer> tracer_;
   gl::Context context_;
   GLuint program_ = 0;
+  GLint uPeel_ = -1, uMirrored_ = -1, uIdBase_ = -1;
   int targetW_ = 0, targetH_ = 0;
   Accumulators acc_;
   GLuint fbo_[2] = {0, 0}, idTex_[2] = {0, 0}, depthTex_[2] = {0, 0};
@@ -224,7 +232,44 @@ void GlSarRenderer::buildProgram() {
     gl.GetProgramInfoLog(program_, sizeof(log), nullptr, log);
     throw Error(concat("OpenGL: shader link failed: ", log));
   }
+  uPeel_ = gl.GetUniformLocation(program_, "peel");
+  uMirrored_ = gl.GetUniformLocation(program_, "mirrored");
+  uIdBase_ = gl.GetUniformLocation(program_, "idBase");
   checkGl("shader setup");
+}
+
+void GlSarRenderer::drawPass(Pass pass, GLuint indexBuffer, std::size_t count, int tw, int th,
+                             RenderStats& stats) {
+  const auto& gl = context_.gl();
+  const auto r0 = Clock::now();
+  const int slot = int(pass), peel = pass == Pass::Shadow ? 1 : 0;
+  gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[pass == Pass::Visible ? 0 : 1]);
+  const GLuint zeroId[4] = {0, 0, 0, 0};
+  const GLfloat one = 1.0f;
+  gl.ClearBufferuiv(GL_COLOR, 0, zeroId);
+  gl.ClearBufferfv(GL_DEPTH, 0, &one);
+  gl.Uniform1i(uPeel_, peel);
+  if (peel) {
+    gl.ActiveTexture(GL_TEXTURE0);
+    gl.BindTexture(GL_TEXTURE_2D, depthTex_[0]);
+  }
+  if (count) {
+    gl.Uniform1i(uMirrored_, pass == Pass::Mirrored ? 1 : 0);
+    gl.Uniform1ui(uIdBase_, pass == Pass::Mirrored ? kMirroredBit : 0u);
+    gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, indexBuffer);
+    gl.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr);
+  }
+  gl.Finish();
+  const auto r1 = Clock::now();
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+  gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+  gl.ReadPixels(0, 0, tw, th, GL_RED_INTEGER, GL_UNSIGNED_INT, acc_.ids[slot].data());
+  gl.ReadPixels(0, 0, tw, th, GL_DEPTH_COMPONENT, GL_FLOAT, acc_.depths[slot].data());
+  if (peel) gl.BindTexture(GL_TEXTURE_2D, 0);
+  checkGl(pass == Pass::Mirrored ? "double-bounce pass" : peel ? "shadow pass" : "visibility pass");
+  const auto r2 = Clock::now();
+  stats.renderS += seconds(r0, r1);
+  stats.readbackS += seconds(r1, r2);
 }
 
 void GlSarRenderer::releaseTargets() {
@@ -959,10 +1004,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   gl.UseProgram(program_);
   const GLint uClip = gl.GetUniformLocation(program_, "clipFromScene");
   const GLint uMirrorZ2 = gl.GetUniformLocation(program_, "mirrorZ2");
-  const GLint uMirrored = gl.GetUniformLocation(program_, "mirrored");
   const GLint uLocalGround = gl.GetUniformLocation(program_, "localGround");
-  const GLint uIdBase = gl.GetUniformLocation(program_, "idBase");
-  const GLint uPeel = gl.GetUniformLocation(program_, "peel");
   const GLint uPeelEps = gl.GetUniformLocation(program_, "peelEpsilon");
   gl.Uniform1f(uMirrorZ2, float(2 * scene.groundZRel));
   gl.Uniform1i(uLocalGround, scene.local() ? 1 : 0);
@@ -1375,49 +1417,11 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
 
   forEachTile([&](long long tx, long long ty, int tw, int th, double y0) {
     ++stats.tiles;
-    auto pass = [&](int fbo, int peel, bool doubleBounce) {
-      auto r0 = Clock::now();
-      const int slot = doubleBounce ? 2 : peel;
-      gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[fbo]);
-      const GLuint zeroId[4] = {0, 0, 0, 0};
-      const GLfloat one = 1.0f;
-      gl.ClearBufferuiv(GL_COLOR, 0, zeroId);
-      gl.ClearBufferfv(GL_DEPTH, 0, &one);
-      gl.Uniform1i(uPeel, peel);
-      if (peel) {
-        gl.ActiveTexture(GL_TEXTURE0);
-        gl.BindTexture(GL_TEXTURE_2D, depthTex_[0]);
-      }
-      auto draw = [&](GLuint indexBuffer, std::size_t count, int mirrored, GLuint base) {
-        if (!count) return;
-        gl.Uniform1i(uMirrored, mirrored);
-        gl.Uniform1ui(uIdBase, base);
-        gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, indexBuffer);
-        gl.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr);
-      };
-      if (doubleBounce)
-        draw(buffers[3], acc_.mirrorIdx.size(), 1, kMirroredBit);
-      else if (peel)
-        draw(buffers[2], acc_.peelIdx.size(), 0, 0);
-      else
-        draw(buffers[1], scene.visibleIdx.size(), 0, 0);
-      gl.Finish();
-      auto r1 = Clock::now();
-      gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
-      gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-      gl.ReadPixels(0, 0, tw, th, GL_RED_INTEGER, GL_UNSIGNED_INT, acc_.ids[slot].data());
-      gl.ReadPixels(0, 0, tw, th, GL_DEPTH_COMPONENT, GL_FLOAT, acc_.depths[slot].data());
-      if (peel) gl.BindTexture(GL_TEXTURE_2D, 0);
-      checkGl(doubleBounce ? "double-bounce pass" : peel ? "shadow pass" : "visibility pass");
-      auto r2 = Clock::now();
-      stats.renderS += seconds(r0, r1);
-      stats.readbackS += seconds(r1, r2);
-    };
 
     if (scene.visibleFace.empty()) return;
     // The scatter of a pass runs on worker threads while the GL thread draws the next one
     // (each pass writes its own layers; the double bounce reads the visible ids, read-only).
-    pass(0, 0, false);
+    drawPass(Pass::Visible, buffers[1], scene.visibleIdx.size(), tw, th, stats);
     normalize();
     detail::Background visibleJob(threads > 1, [&] { scatterAll(0, tx, tw, th, y0); });
     // The double-bounce pass draws only the mirrored faces that can give one: a mirrored face
@@ -1507,7 +1511,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                  });
       stats.cullS += seconds(q0, Clock::now());
       stats.shadowTriangles += acc_.peelFace.size();
-      pass(1, 1, false);
+      drawPass(Pass::Shadow, buffers[2], acc_.peelIdx.size(), tw, th, stats);
       peelJob.emplace(threads > 1, [&] { scatterAll(1, tx, tw, th, y0); });
     }
     if (mirror) {
@@ -1517,7 +1521,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                  [&](std::size_t q) { return !options_.cull || acc_.mirrorKeep[q] != 0; });
       stats.cullS += seconds(q0, Clock::now());
       stats.mirrorTriangles += acc_.mirrorFace.size();
-      pass(1, 0, true);
+      drawPass(Pass::Mirrored, buffers[3], acc_.mirrorIdx.size(), tw, th, stats);
     }
     const auto c0 = Clock::now();
     if (mirror) scatterAll(2, tx, tw, th, y0);
