@@ -693,6 +693,266 @@ SarGrid frameView(const TriangleMesh& mesh, const SensorConfig& sensor, const Sa
   return grid;
 }
 
+// What the scatter of a pass reads and writes: render()'s state of one render.
+struct ScatterContext {
+  const PreparedScene& scene;
+  const View& view;
+  SarImage& image;
+  Accumulators& acc;
+  const std::vector<float>& pointAzimuth;
+  std::atomic<std::size_t>& hiddenMirrored;
+  int k;
+  double da, dr, s, sinT, cosT;
+  std::size_t cols;
+  long long rows;
+  bool subpixel, gapShadow, coherent;
+  double phasePerPixel;
+  float localDepthSlack;
+  double depthSlackM, edgeTolerance;
+};
+
+// A sample covers `width` pixels of range around its centre (the facet's range per
+// elevation times the sample spacing): its power is split over the cells it overlaps, so
+// per-cell values do not jitter with the sample rows. Returns the centre's cell (or
+// kOutside); samples within float rounding of the grid's outer edges belong to the edge
+// cells. Power falling outside the grid's range extent is added to `outside`.
+template <class Add>
+std::size_t spreadRange(const ScatterContext& context, double rangeRel, double width, Add&& add,
+                        double power, double& outsideSink) {
+  const View& view = context.view;
+  const double dr = context.dr, da = context.da, edgeTolerance = context.edgeTolerance;
+  const std::size_t cols = context.cols;
+  const double x = (rangeRel - view.rangeEdgeRel) / dr;
+  double centre = std::floor(x);
+  if (centre == -1 && x > -edgeTolerance) centre = 0;
+  if (centre == double(cols) && x < cols + edgeTolerance) centre = double(cols) - 1;
+  const bool inside = centre >= 0 && centre < double(cols);
+  if (!(width > 1e-6) || width > 64) {
+    if (!inside) {
+      outsideSink += power * da * dr;
+      return kOutside;
+    }
+    add(std::size_t(centre), 1.0, x - (centre + 0.5));
+    return std::size_t(centre);
+  }
+  const double lo = x - 0.5 * width, hi = x + 0.5 * width;
+  double outside = 1.0;
+  for (double c = std::max(0.0, std::floor(lo)); c <= std::min(double(cols) - 1, hi); ++c) {
+    const double overlap = std::min(hi, c + 1) - std::max(lo, c);
+    if (overlap <= 0) continue;
+    // The share's own position: the middle of the overlap, from the cell's centre.
+    add(std::size_t(c), overlap / width, 0.5 * (std::max(lo, c) + std::min(hi, c + 1)) - c - 0.5);
+    outside -= overlap / width;
+  }
+  if (outside > 1e-9) outsideSink += outside * power * da * dr;
+  return inside ? std::size_t(centre) : kOutside;
+}
+
+// Scatter of one pass's samples in view columns [iBegin, iEnd) of a tile, rows of the
+// read-back bottom-up = increasing y. Every output cell of these columns belongs to grid rows
+// that no other range touches, and each range runs in the serial order: the sums are the
+// same bits for any number of threads.
+void scatterPass(const ScatterContext& context, int kind, long long tx, int tw, int th, double y0,
+                 std::size_t iBegin, std::size_t iEnd) {
+  const PreparedScene& scene = context.scene;
+  const View& view = context.view;
+  SarImage& image = context.image;
+  Accumulators& acc = context.acc;
+  const std::vector<float>& pointAzimuth = context.pointAzimuth;
+  std::atomic<std::size_t>& hiddenMirrored = context.hiddenMirrored;
+  const int k = context.k;
+  const double dr = context.dr, s = context.s, sinT = context.sinT, cosT = context.cosT;
+  const std::size_t cols = context.cols;
+  const long long rows = context.rows;
+  const bool subpixel = context.subpixel, gapShadow = context.gapShadow,
+             coherent = context.coherent;
+  const double phasePerPixel = context.phasePerPixel, depthSlackM = context.depthSlackM;
+  const float localDepthSlack = context.localDepthSlack;
+  auto spread = [&](double rangeRel, double width, auto&& add, double power, double& outsideSink) {
+    return spreadRange(context, rangeRel, width, add, power, outsideSink);
+  };
+  const std::uint32_t* ids = acc.ids[kind].data();
+  const float* depths = acc.depths[kind].data();
+  const double depthSpan = view.dHi - view.dLo;
+  const std::uint32_t* visibleIds = acc.ids[0].data();
+  const float* visibleDepths = acc.depths[0].data();
+  const bool local = scene.local();
+  std::vector<double>& outsideRows = acc.rowOutside[kind];
+  // Blocks of whole grid rows, about 64 view columns wide (four cache lines of ids): the
+  // samples of a block, taken elevation row by elevation row, write into a few grid rows at
+  // a time (a row-major sweep of the whole tile wrote one grid row per sample, a new cache
+  // line and page each time). Within a grid row the order of the sums is that of the full
+  // sweep (j, then i), so the bits do not change.
+  // (64 columns and a software prefetch 8 elevation rows ahead: -20 % scatter CPU against 16
+  // columns without prefetch, measured on bench_render --quick.)
+  constexpr int kBlockCols = 64, kPrefetch = 8;
+  const long long blockRows = std::max(1, kBlockCols / k);
+  long long rowOf[64];  // block width <= max(64, k) = 64 columns (k <= 64)
+  for (std::size_t b0 = iBegin; b0 < iEnd;) {
+    const long long firstRow = (tx + static_cast<long long>(b0)) / k;
+    const std::size_t b1 =
+        std::min<std::size_t>(iEnd, static_cast<std::size_t>((firstRow + blockRows) * k - tx));
+    for (std::size_t i = b0; i < b1; ++i) rowOf[i - b0] = (tx + static_cast<long long>(i)) / k;
+    for (int j = 0; j < th; ++j) {
+      const double y = y0 + (j + 0.5) * view.dy;
+      if (j + kPrefetch < th) {
+        for (std::size_t i = b0; i < b1; i += 16) {
+          __builtin_prefetch(ids + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
+          __builtin_prefetch(depths + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
+        }
+      }
+      for (std::size_t i = b0; i < b1; ++i) {
+        const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
+        const std::uint32_t id = ids[at];
+        if (!id) {
+          if (kind == 0 && gapShadow) acc.gapX[std::size_t(tx) + i] = NAN;  // no surface
+          continue;
+        }
+        const long long row = rowOf[i - b0];
+        if (row >= rows) continue;
+        const std::size_t rowBase = std::size_t(row) * cols;
+        double& outside = outsideRows[std::size_t(row)];
+        const double d = view.dLo + depthSpan * depths[at];
+        if (kind == 0) {
+          const std::uint32_t face = scene.visibleFace[id - 1];
+          const double power = scene.power[face], dominantShare = scene.dominant[face];
+          const double coverage = scene.coverage[face];
+          const bool layover = scene.layover[face];
+          double azimuthOffset = 0;
+          if (subpixel) {
+            const float point = pointAzimuth[face];
+            azimuthOffset =
+                (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
+                double(row) - 0.5;
+          }
+          const std::size_t centre = spread(
+              s * d, scene.rangeWidth[face],
+              [&](std::size_t c, double w, double rangeOffset) {
+                image.single[rowBase + c] += float(power * w);
+                image.dominant[rowBase + c] += float(power * dominantShare * w);
+                image.shadow[rowBase + c] += float(coverage * w);  // visible coverage
+                if (layover) image.layover[rowBase + c] += float(coverage * w);
+                if (subpixel) {
+                  image.azimuthOffset[rowBase + c] += float(power * w * azimuthOffset);
+                  image.rangeOffset[rowBase + c] += float(power * w * rangeOffset);
+                }
+                if (coherent) {
+                  const double a = std::sqrt(power * w);
+                  const double phase = phasePerPixel * (double(c) + 0.5 + rangeOffset);
+                  acc.coherentRe[0][rowBase + c] += float(a * std::cos(phase));
+                  acc.coherentIm[0][rowBase + c] += float(a * std::sin(phase));
+                  acc.coherentN[0][rowBase + c] += 1.f;
+                }
+              },
+              power, outside);
+          if (gapShadow) {
+            // A range hole: this sample's footprint begins beyond every earlier one of its
+            // azimuth line, by a step from the previous visible sample larger than either
+            // footprint (the range a continuous surface spans between the two rays): the
+            // surface between maps to the hole but is hidden, the radar shadow.
+            const std::size_t column = std::size_t(tx) + i;
+            // The footprint as spread() takes it (a point when narrower than 1e-6 or wider
+            // than 64 pixels), so that holes are exactly the ranges without visible coverage.
+            const double x = (s * d - view.rangeEdgeRel) / dr, rawW = scene.rangeWidth[face];
+            const double w = !(rawW > 1e-6) || rawW > 64 ? 0.0 : rawW;
+            const double lo = x - 0.5 * w, hi = x + 0.5 * w;
+            const double prevX = acc.gapX[column];
+            if (!std::isnan(prevX)) {
+              const double maxHi = acc.gapHi[column];
+              if (lo > maxHi && x - prevX > std::max(w, acc.gapW[column]) * (1 + 1e-3) + 1e-4) {
+                const double first = std::max(0.0, std::floor(maxHi));
+                const double last = std::min(double(cols) - 1, std::ceil(lo) - 1);
+                for (double c = first; c <= last; ++c)
+                  if (std::min(lo, c + 1) - std::max(maxHi, c) > 0)
+                    acc.occluded[rowBase + std::size_t(c)] = 1;
+              }
+              acc.gapHi[column] = std::max(maxHi, hi);
+            } else {
+              acc.gapHi[column] = hi;
+            }
+            acc.gapX[column] = x;
+            acc.gapW[column] = w;
+          }
+          if (centre == kOutside) continue;
+          image.incidence[rowBase + centre] += scene.incidenceDeg[face];
+          image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
+          image.count[rowBase + centre] += 1.f;
+        } else if (kind == 1) {
+          const std::uint32_t face = acc.peelFace[id - 1];
+          double none = 0;
+          spread(
+              s * d, scene.rangeWidth[face],
+              [&](std::size_t c, double, double) { acc.occluded[rowBase + c] = 1; }, 0.0, none);
+        } else {
+          // Only mirrored facets are drawn: the ray met no real facet first when its visible
+          // hit is mirror-plane ground (or nothing). Any real facet above the plane lies
+          // nearer than every mirrored one, so this is the depth test of real + mirrored.
+          const std::uint32_t visible = visibleIds[at];
+          if (visible && !scene.isGround[scene.visibleFace[visible - 1]]) continue;
+          const std::uint32_t face = acc.mirrorFace[(id & ~kMirroredBit) - 1];
+          const double power = scene.doublePower[face];
+          if (power <= 0) continue;
+          // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
+          const double zMirrored = y * sinT - d * cosT;
+          double ground = scene.groundZRel;
+          if (local) {
+            // Local planes: the mirrored point must lie behind the visible ground, and the
+            // foot is at the face's ground under the sample.
+            if (visible && depths[at] < visibleDepths[at] - localDepthSlack) continue;
+            const auto& plane = scene.footPlane[face];
+            const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
+            ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
+          }
+          // The return leg: the real facet point (z = 2 g - z') must be the surface the
+          // visible pass sees at its own sample (within the facet's depth change over one
+          // sample); when something nearer hides it, as the back wall from inside, the
+          // path cannot return. (Unchecked when that sample lies in another tile.)
+          const double dz = 2 * (ground - zMirrored);
+          const long long jReal =
+              static_cast<long long>(std::floor((y + sinT * dz - y0) / view.dy));
+          if (jReal >= 0 && jReal < th) {
+            const std::size_t atReal = std::size_t(jReal) * std::size_t(tw) + i;
+            if (visibleIds[atReal]) {
+              const double dReal = d - cosT * dz;
+              const double dSeen = view.dLo + depthSpan * visibleDepths[atReal];
+              const double tolerance = scene.rangeWidth[face] * dr / s + depthSlackM;
+              if (dSeen < dReal - tolerance) {
+                hiddenMirrored.fetch_add(1, std::memory_order_relaxed);
+                continue;
+              }
+            }
+          }
+          const double foot = d + cosT * (zMirrored - ground);
+          double rangeOffset = 0;
+          const std::size_t c = spread(
+              s * foot, 0.0, [&](std::size_t, double, double inCell) { rangeOffset = inCell; },
+              power, outside);
+          if (c == kOutside) continue;
+          image.doubles[rowBase + c] += float(power);
+          if (subpixel) {
+            const float point = pointAzimuth[face];
+            const double azimuthOffset =
+                (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
+                double(row) - 0.5;
+            acc.doubleAzimuth[rowBase + c] += float(power * azimuthOffset);
+            acc.doubleRange[rowBase + c] += float(power * rangeOffset);
+          }
+          image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
+          acc.countDouble[rowBase + c] += 1.f;                                  // the double
+          if (coherent) {
+            const double a = std::sqrt(double(power));
+            const double phase = phasePerPixel * (double(c) + 0.5 + rangeOffset);
+            acc.coherentRe[1][rowBase + c] += float(a * std::cos(phase));
+            acc.coherentIm[1][rowBase + c] += float(a * std::sin(phase));
+            acc.coherentN[1][rowBase + c] += 1.f;
+          }
+        }
+      }
+    }
+    b0 = b1;
+  }
+}
+
 // A traced return placed in the grid: its cell, power, dominant share, sub-pixel offsets and
 // fractional range column (for the phase), bounce level.
 struct TracedHit {
@@ -1103,40 +1363,8 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       detail::assignFresh(acc_.depths[p], tileSamples, 0.f);
     }
   }
-  // A sample covers `width` pixels of range around its centre (the facet's range per
-  // elevation times the sample spacing): its power is split over the cells it overlaps, so
-  // per-cell values do not jitter with the sample rows. Returns the centre's cell (or
-  // kOutside); samples within float rounding of the grid's outer edges belong to the edge
-  // cells. Power falling outside the grid's range extent is added to `outside`.
   const double edgeTolerance =
       1e-5 + 4e-7 * s * std::max(std::abs(view.dLo), std::abs(view.dHi)) / dr;
-  auto spread = [&](double rangeRel, double width, auto&& add, double power,
-                    double& outsideSink) -> std::size_t {
-    const double x = (rangeRel - view.rangeEdgeRel) / dr;
-    double centre = std::floor(x);
-    if (centre == -1 && x > -edgeTolerance) centre = 0;
-    if (centre == double(cols) && x < cols + edgeTolerance) centre = double(cols) - 1;
-    const bool inside = centre >= 0 && centre < double(cols);
-    if (!(width > 1e-6) || width > 64) {
-      if (!inside) {
-        outsideSink += power * da * dr;
-        return kOutside;
-      }
-      add(std::size_t(centre), 1.0, x - (centre + 0.5));
-      return std::size_t(centre);
-    }
-    const double lo = x - 0.5 * width, hi = x + 0.5 * width;
-    double outside = 1.0;
-    for (double c = std::max(0.0, std::floor(lo)); c <= std::min(double(cols) - 1, hi); ++c) {
-      const double overlap = std::min(hi, c + 1) - std::max(lo, c);
-      if (overlap <= 0) continue;
-      // The share's own position: the middle of the overlap, from the cell's centre.
-      add(std::size_t(c), overlap / width, 0.5 * (std::max(lo, c) + std::min(hi, c + 1)) - c - 0.5);
-      outside -= overlap / width;
-    }
-    if (outside > 1e-9) outsideSink += outside * power * da * dr;
-    return inside ? std::size_t(centre) : kOutside;
-  };
 
   // Window-depth slack of the local-ground test (a mirrored point at the ground itself, as the
   // foot of a wall, must not be lost to float rounding of the two passes' depths).
@@ -1144,192 +1372,30 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       float((1e-3 + 1e-5 * (view.dHi - view.dLo)) / (view.dHi - view.dLo));
   const double depthSlackM = 1e-3 + 1e-5 * (view.dHi - view.dLo);  // the same in metres
   std::atomic<std::size_t> hiddenMirrored{0};
-  // Scatter of one pass's samples in view columns [iBegin, iEnd) of a tile, rows of the
-  // read-back bottom-up = increasing y. Every output cell of these columns belongs to grid rows
-  // that no other range touches, and each range runs in the serial order: the sums are the
-  // same bits for any number of threads.
+  const ScatterContext scatterContext{scene,
+                                      view,
+                                      image,
+                                      acc_,
+                                      pointAzimuth,
+                                      hiddenMirrored,
+                                      k,
+                                      da,
+                                      dr,
+                                      s,
+                                      sinT,
+                                      cosT,
+                                      cols,
+                                      rows,
+                                      subpixel,
+                                      gapShadow,
+                                      coherent,
+                                      phasePerPixel,
+                                      localDepthSlack,
+                                      depthSlackM,
+                                      edgeTolerance};
   auto scatter = [&](int kind, long long tx, int tw, int th, double y0, std::size_t iBegin,
                      std::size_t iEnd) {
-    const std::uint32_t* ids = acc_.ids[kind].data();
-    const float* depths = acc_.depths[kind].data();
-    const double depthSpan = view.dHi - view.dLo;
-    const std::uint32_t* visibleIds = acc_.ids[0].data();
-    const float* visibleDepths = acc_.depths[0].data();
-    const bool local = scene.local();
-    std::vector<double>& outsideRows = acc_.rowOutside[kind];
-    // Blocks of whole grid rows, about 64 view columns wide (four cache lines of ids): the
-    // samples of a block, taken elevation row by elevation row, write into a few grid rows at
-    // a time (a row-major sweep of the whole tile wrote one grid row per sample, a new cache
-    // line and page each time). Within a grid row the order of the sums is that of the full
-    // sweep (j, then i), so the bits do not change.
-    // (64 columns and a software prefetch 8 elevation rows ahead: -20 % scatter CPU against 16
-    // columns without prefetch, measured on bench_render --quick.)
-    constexpr int kBlockCols = 64, kPrefetch = 8;
-    const long long blockRows = std::max(1, kBlockCols / k);
-    long long rowOf[64];  // block width <= max(64, k) = 64 columns (k <= 64)
-    for (std::size_t b0 = iBegin; b0 < iEnd;) {
-      const long long firstRow = (tx + static_cast<long long>(b0)) / k;
-      const std::size_t b1 =
-          std::min<std::size_t>(iEnd, static_cast<std::size_t>((firstRow + blockRows) * k - tx));
-      for (std::size_t i = b0; i < b1; ++i) rowOf[i - b0] = (tx + static_cast<long long>(i)) / k;
-      for (int j = 0; j < th; ++j) {
-        const double y = y0 + (j + 0.5) * view.dy;
-        if (j + kPrefetch < th) {
-          for (std::size_t i = b0; i < b1; i += 16) {
-            __builtin_prefetch(ids + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
-            __builtin_prefetch(depths + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
-          }
-        }
-        for (std::size_t i = b0; i < b1; ++i) {
-          const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
-          const std::uint32_t id = ids[at];
-          if (!id) {
-            if (kind == 0 && gapShadow) acc_.gapX[std::size_t(tx) + i] = NAN;  // no surface
-            continue;
-          }
-          const long long row = rowOf[i - b0];
-          if (row >= rows) continue;
-          const std::size_t rowBase = std::size_t(row) * cols;
-          double& outside = outsideRows[std::size_t(row)];
-          const double d = view.dLo + depthSpan * depths[at];
-          if (kind == 0) {
-            const std::uint32_t face = scene.visibleFace[id - 1];
-            const double power = scene.power[face], dominantShare = scene.dominant[face];
-            const double coverage = scene.coverage[face];
-            const bool layover = scene.layover[face];
-            double azimuthOffset = 0;
-            if (subpixel) {
-              const float point = pointAzimuth[face];
-              azimuthOffset =
-                  (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
-                  double(row) - 0.5;
-            }
-            const std::size_t centre = spread(
-                s * d, scene.rangeWidth[face],
-                [&](std::size_t c, double w, double rangeOffset) {
-                  image.single[rowBase + c] += float(power * w);
-                  image.dominant[rowBase + c] += float(power * dominantShare * w);
-                  image.shadow[rowBase + c] += float(coverage * w);  // visible coverage
-                  if (layover) image.layover[rowBase + c] += float(coverage * w);
-                  if (subpixel) {
-                    image.azimuthOffset[rowBase + c] += float(power * w * azimuthOffset);
-                    image.rangeOffset[rowBase + c] += float(power * w * rangeOffset);
-                  }
-                  if (coherent) {
-                    const double a = std::sqrt(power * w);
-                    const double phase = phasePerPixel * (double(c) + 0.5 + rangeOffset);
-                    acc_.coherentRe[0][rowBase + c] += float(a * std::cos(phase));
-                    acc_.coherentIm[0][rowBase + c] += float(a * std::sin(phase));
-                    acc_.coherentN[0][rowBase + c] += 1.f;
-                  }
-                },
-                power, outside);
-            if (gapShadow) {
-              // A range hole: this sample's footprint begins beyond every earlier one of its
-              // azimuth line, by a step from the previous visible sample larger than either
-              // footprint (the range a continuous surface spans between the two rays): the
-              // surface between maps to the hole but is hidden, the radar shadow.
-              const std::size_t column = std::size_t(tx) + i;
-              // The footprint as spread() takes it (a point when narrower than 1e-6 or wider
-              // than 64 pixels), so that holes are exactly the ranges without visible coverage.
-              const double x = (s * d - view.rangeEdgeRel) / dr, rawW = scene.rangeWidth[face];
-              const double w = !(rawW > 1e-6) || rawW > 64 ? 0.0 : rawW;
-              const double lo = x - 0.5 * w, hi = x + 0.5 * w;
-              const double prevX = acc_.gapX[column];
-              if (!std::isnan(prevX)) {
-                const double maxHi = acc_.gapHi[column];
-                if (lo > maxHi && x - prevX > std::max(w, acc_.gapW[column]) * (1 + 1e-3) + 1e-4) {
-                  const double first = std::max(0.0, std::floor(maxHi));
-                  const double last = std::min(double(cols) - 1, std::ceil(lo) - 1);
-                  for (double c = first; c <= last; ++c)
-                    if (std::min(lo, c + 1) - std::max(maxHi, c) > 0)
-                      acc_.occluded[rowBase + std::size_t(c)] = 1;
-                }
-                acc_.gapHi[column] = std::max(maxHi, hi);
-              } else {
-                acc_.gapHi[column] = hi;
-              }
-              acc_.gapX[column] = x;
-              acc_.gapW[column] = w;
-            }
-            if (centre == kOutside) continue;
-            image.incidence[rowBase + centre] += scene.incidenceDeg[face];
-            image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
-            image.count[rowBase + centre] += 1.f;
-          } else if (kind == 1) {
-            const std::uint32_t face = acc_.peelFace[id - 1];
-            double none = 0;
-            spread(
-                s * d, scene.rangeWidth[face],
-                [&](std::size_t c, double, double) { acc_.occluded[rowBase + c] = 1; }, 0.0, none);
-          } else {
-            // Only mirrored facets are drawn: the ray met no real facet first when its visible
-            // hit is mirror-plane ground (or nothing). Any real facet above the plane lies
-            // nearer than every mirrored one, so this is the depth test of real + mirrored.
-            const std::uint32_t visible = visibleIds[at];
-            if (visible && !scene.isGround[scene.visibleFace[visible - 1]]) continue;
-            const std::uint32_t face = acc_.mirrorFace[(id & ~kMirroredBit) - 1];
-            const double power = scene.doublePower[face];
-            if (power <= 0) continue;
-            // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
-            const double zMirrored = y * sinT - d * cosT;
-            double ground = scene.groundZRel;
-            if (local) {
-              // Local planes: the mirrored point must lie behind the visible ground, and the
-              // foot is at the face's ground under the sample.
-              if (visible && depths[at] < visibleDepths[at] - localDepthSlack) continue;
-              const auto& plane = scene.footPlane[face];
-              const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
-              ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
-            }
-            // The return leg: the real facet point (z = 2 g - z') must be the surface the
-            // visible pass sees at its own sample (within the facet's depth change over one
-            // sample); when something nearer hides it, as the back wall from inside, the
-            // path cannot return. (Unchecked when that sample lies in another tile.)
-            const double dz = 2 * (ground - zMirrored);
-            const long long jReal =
-                static_cast<long long>(std::floor((y + sinT * dz - y0) / view.dy));
-            if (jReal >= 0 && jReal < th) {
-              const std::size_t atReal = std::size_t(jReal) * std::size_t(tw) + i;
-              if (visibleIds[atReal]) {
-                const double dReal = d - cosT * dz;
-                const double dSeen = view.dLo + depthSpan * visibleDepths[atReal];
-                const double tolerance = scene.rangeWidth[face] * dr / s + depthSlackM;
-                if (dSeen < dReal - tolerance) {
-                  hiddenMirrored.fetch_add(1, std::memory_order_relaxed);
-                  continue;
-                }
-              }
-            }
-            const double foot = d + cosT * (zMirrored - ground);
-            double rangeOffset = 0;
-            const std::size_t c = spread(
-                s * foot, 0.0, [&](std::size_t, double, double inCell) { rangeOffset = inCell; },
-                power, outside);
-            if (c == kOutside) continue;
-            image.doubles[rowBase + c] += float(power);
-            if (subpixel) {
-              const float point = pointAzimuth[face];
-              const double azimuthOffset =
-                  (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
-                  double(row) - 0.5;
-              acc_.doubleAzimuth[rowBase + c] += float(power * azimuthOffset);
-              acc_.doubleRange[rowBase + c] += float(power * rangeOffset);
-            }
-            image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
-            acc_.countDouble[rowBase + c] += 1.f;                                 // the double
-            if (coherent) {
-              const double a = std::sqrt(double(power));
-              const double phase = phasePerPixel * (double(c) + 0.5 + rangeOffset);
-              acc_.coherentRe[1][rowBase + c] += float(a * std::cos(phase));
-              acc_.coherentIm[1][rowBase + c] += float(a * std::sin(phase));
-              acc_.coherentN[1][rowBase + c] += 1.f;
-            }
-          }
-        }
-      }
-      b0 = b1;
-    }
+    scatterPass(scatterContext, kind, tx, tw, th, y0, iBegin, iEnd);
   };
   // One pass's scatter split over grid rows into `threads` ranges.
   auto scatterAll = [&](int kind, long long tx, int tw, int th, double y0) {
