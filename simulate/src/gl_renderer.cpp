@@ -16,9 +16,18 @@
 //      tolerance of its own, and the foot is taken at the face's ground interpolated at the
 //      sample (affine over the mirrored face's view position); a mirrored point nearer than the
 //      visible ground counts nothing (the ray has not reached the ground yet).
+//      Both reciprocal orders: the pass finds sensor -> ground -> facet; the reverse order
+//      (sensor -> facet -> ground -> sensor, the same length and by reciprocity the same
+//      strength) is added as a factor 2 (4 with coherent summation: the two in phase). The
+//      return leg is checked: a mirrored sample whose real facet point is hidden from the
+//      sensor in the visible pass (the back wall seen from inside) counts nothing.
+//   4. (bounce_method "traced", instead of 3) from every visible sample the specular path is
+//      followed with Embree up to max_bounces surfaces (bounce_tracer.hpp).
 // The scatter of one pass runs on worker threads while the GL thread draws the next; it is split
-// by grid rows, so the image is the same bits for any number of threads.
+// by grid rows, so the image is the same bits for any number of threads (the traced returns,
+// which land on other rows, are collected per range of view columns and added in their order).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -26,6 +35,7 @@
 #include <optional>
 #include <thread>
 
+#include "bounce_tracer.hpp"
 #include "gl_context.hpp"
 #include "lisar/core/error.hpp"
 #include "lisar/simulate/renderer.hpp"
@@ -134,6 +144,9 @@ struct Accumulators {
   // sample's range and footprint width (pixels from the grid's edge; NaN: none, or an empty
   // sample since) and the largest footprint end so far.
   std::vector<double> gapX, gapW, gapHi;
+  // Coherent summation: per cell, the complex sum of the returns' amplitudes sqrt(P) e^(i phi)
+  // and their number, [0] of the visible scatter, [1] of the double bounce / traced returns.
+  std::vector<float> coherentRe[2], coherentIm[2], coherentN[2];
 };
 
 class GlSarRenderer final : public SarRenderer {
@@ -158,10 +171,26 @@ class GlSarRenderer final : public SarRenderer {
   void ensureTargets(int width, int height);
   void releaseTargets();
   void checkGl(const char* where) const;
+  enum class BounceMethod { None, Mirror, Traced };
+  // The bounce method of this render (bounce_method "auto" decided here; the reason goes to the
+  // stats); builds the Embree scene when the method, or the decision, needs it.
+  BounceMethod chooseBounceMethod(const TriangleMesh& mesh, const SensorConfig& sensor,
+                                  const SarGeometry& g, const PreparedScene& scene, int threads,
+                                  RenderStats& stats);
+  void finishLayers(SarImage& image, const SensorConfig& sensor, double originZ, int threads);
+  // One GL pass over a view tile (its viewport and clip matrix set): clear, draw `count`
+  // indices of `indexBuffer` (the shadow pass with the peel test against the visible pass's
+  // depth; the mirrored pass mirrored, ids from kMirroredBit), read ids and depths back into
+  // the pass's slot of the accumulators.
+  enum class Pass { Visible = 0, Shadow = 1, Mirrored = 2 };
+  void drawPass(Pass pass, GLuint indexBuffer, std::size_t count, int tw, int th,
+                RenderStats& stats);
 
   GlRendererOptions options_;
+  std::unique_ptr<detail::BounceTracer> tracer_;
   gl::Context context_;
   GLuint program_ = 0;
+  GLint uPeel_ = -1, uMirrored_ = -1, uIdBase_ = -1;
   int targetW_ = 0, targetH_ = 0;
   Accumulators acc_;
   GLuint fbo_[2] = {0, 0}, idTex_[2] = {0, 0}, depthTex_[2] = {0, 0};
@@ -203,7 +232,44 @@ void GlSarRenderer::buildProgram() {
     gl.GetProgramInfoLog(program_, sizeof(log), nullptr, log);
     throw Error(concat("OpenGL: shader link failed: ", log));
   }
+  uPeel_ = gl.GetUniformLocation(program_, "peel");
+  uMirrored_ = gl.GetUniformLocation(program_, "mirrored");
+  uIdBase_ = gl.GetUniformLocation(program_, "idBase");
   checkGl("shader setup");
+}
+
+void GlSarRenderer::drawPass(Pass pass, GLuint indexBuffer, std::size_t count, int tw, int th,
+                             RenderStats& stats) {
+  const auto& gl = context_.gl();
+  const auto r0 = Clock::now();
+  const int slot = int(pass), peel = pass == Pass::Shadow ? 1 : 0;
+  gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[pass == Pass::Visible ? 0 : 1]);
+  const GLuint zeroId[4] = {0, 0, 0, 0};
+  const GLfloat one = 1.0f;
+  gl.ClearBufferuiv(GL_COLOR, 0, zeroId);
+  gl.ClearBufferfv(GL_DEPTH, 0, &one);
+  gl.Uniform1i(uPeel_, peel);
+  if (peel) {
+    gl.ActiveTexture(GL_TEXTURE0);
+    gl.BindTexture(GL_TEXTURE_2D, depthTex_[0]);
+  }
+  if (count) {
+    gl.Uniform1i(uMirrored_, pass == Pass::Mirrored ? 1 : 0);
+    gl.Uniform1ui(uIdBase_, pass == Pass::Mirrored ? kMirroredBit : 0u);
+    gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, indexBuffer);
+    gl.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr);
+  }
+  gl.Finish();
+  const auto r1 = Clock::now();
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+  gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+  gl.ReadPixels(0, 0, tw, th, GL_RED_INTEGER, GL_UNSIGNED_INT, acc_.ids[slot].data());
+  gl.ReadPixels(0, 0, tw, th, GL_DEPTH_COMPONENT, GL_FLOAT, acc_.depths[slot].data());
+  if (peel) gl.BindTexture(GL_TEXTURE_2D, 0);
+  checkGl(pass == Pass::Mirrored ? "double-bounce pass" : peel ? "shadow pass" : "visibility pass");
+  const auto r2 = Clock::now();
+  stats.renderS += seconds(r0, r1);
+  stats.readbackS += seconds(r1, r2);
 }
 
 void GlSarRenderer::releaseTargets() {
@@ -244,6 +310,76 @@ void GlSarRenderer::ensureTargets(int width, int height) {
   checkGl("render targets");
   targetW_ = width;
   targetH_ = height;
+}
+
+GlSarRenderer::BounceMethod GlSarRenderer::chooseBounceMethod(const TriangleMesh& mesh,
+                                                              const SensorConfig& sensor,
+                                                              const SarGeometry& g,
+                                                              const PreparedScene& scene,
+                                                              int threads, RenderStats& stats) {
+  const int bounces = sensor.bounces();
+  if (bounces < 2) {
+    stats.bounceMethod = "none";
+    stats.bounceReason = "single bounce only (max_bounces 1)";
+    return BounceMethod::None;
+  }
+  if (sensor.bounceMethod == "mirror") {
+    stats.bounceMethod = "mirror";
+    stats.bounceReason = "bounce_method \"mirror\"";
+    return BounceMethod::Mirror;
+  }
+  // The Embree scene: the visible list's triangles (primitive = visible entry = face id - 1),
+  // each with its own material's law and `dominant`.
+  const auto b0 = Clock::now();
+  const std::size_t n = scene.visibleFace.size();
+  std::vector<detail::BounceSurface> surfaces(n);
+  detail::parallelRanges(threads, n, 4096, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t q = b; q < e; ++q) {
+      const std::size_t fi = scene.visibleFace[q];
+      const auto& face = mesh.faces[fi];
+      const Vec3 &a = mesh.vertices[face[0]], &p1 = mesh.vertices[face[1]],
+                 &p2 = mesh.vertices[face[2]];
+      const Vec3 ab{p1[0] - a[0], p1[1] - a[1], p1[2] - a[2]},
+          ac{p2[0] - a[0], p2[1] - a[1], p2[2] - a[2]};
+      Vec3 nrm{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2],
+               ab[0] * ac[1] - ab[1] * ac[0]};
+      const double len = std::sqrt(dot(nrm, nrm));
+      const SarMaterial& m =
+          sensor.materials[std::size_t(mesh.material.empty() ? 0 : mesh.material[fi])];
+      detail::BounceSurface& sf = surfaces[q];
+      sf.normal = {float(nrm[0] / len), float(nrm[1] / len), float(nrm[2] / len)};
+      sf.reflect = float(std::min(1.0, m.s));
+      sf.k = float(m.k), sf.b = float(m.b), sf.s = float(m.s), sf.invR = float(1.0 / m.r);
+      sf.dominant = mesh.dominant.empty() ? float(m.dominant) : mesh.dominant[fi];
+    }
+  });
+  if (!tracer_) tracer_ = std::make_unique<detail::BounceTracer>();
+  tracer_->build(scene.vertices, scene.visibleIdx, std::move(surfaces));
+  stats.embreeBuildS = seconds(b0, Clock::now());
+  if (sensor.bounceMethod == "traced") {
+    stats.bounceMethod = "traced";
+    stats.bounceReason = "bounce_method \"traced\"";
+    return BounceMethod::Traced;
+  }
+  if (bounces > 2) {
+    stats.bounceMethod = "traced";
+    stats.bounceReason = concat("auto: max_bounces ", bounces, " needs traced paths");
+    return BounceMethod::Traced;
+  }
+  const auto [facing, tested] =
+      detail::facingSteepFaces(*tracer_, g, scene.vertices, scene.visibleIdx);
+  if (facing > 0) {
+    stats.bounceMethod = "traced";
+    stats.bounceReason = concat("auto: ", facing, " of ", tested,
+                                " steep faces see another steep face along their specular "
+                                "reflection (facade to facade: the ground mirror misses it)");
+    return BounceMethod::Traced;
+  }
+  stats.bounceMethod = "mirror";
+  stats.bounceReason = concat("auto: none of ", tested,
+                              " steep faces sees another along its specular reflection "
+                              "(ground-wall corners only: the ground mirror)");
+  return BounceMethod::Mirror;
 }
 
 PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, const SarGeometry& g,
@@ -290,13 +426,17 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
       scene.groundRel[i] = gv - scene.origin[2];
       scene.groundZ2[i] = static_cast<float>(2 * scene.groundRel[i]);
     }
-    if (sensor.doubleBounce) scene.footPlane.assign(nf, {0.f, 0.f, 0.f});
+    if (sensor.bounces() >= 2) scene.footPlane.assign(nf, {0.f, 0.f, 0.f});
   }
   const double groundReflectivity =
       std::min(1.0, sensor.materials[static_cast<std::size_t>(sensor.groundMaterial)].s);
   const double sampleArea = view.dx * view.dy / cellArea;
   const double s = g.rangeScale;
   const bool peelShadow = sensor.shadow && sensor.shadowMethod == "peel";  // front lists needed
+  const bool multiBounce = sensor.bounces() >= 2;
+  // The mirror finds one order of each ground-facet path; its reciprocal adds the same power
+  // (incoherent) or the same amplitude in phase (coherent: 4x the power of one order).
+  const double reciprocalFactor = sensor.summation == "coherent" ? 4.0 : 2.0;
 
   scene.power.assign(nf, 0.f);
   scene.dominant.assign(nf, 0.f);
@@ -365,16 +505,19 @@ PreparedScene prepare(const TriangleMesh& mesh, const SensorConfig& sensor, cons
       if (isGround) {
         kind[fi] |= kGround;
         scene.isGround[fi] = 1;
-      } else if (sensor.doubleBounce) {
+      } else if (multiBounce) {
         // Ground then facet: the half vector of the pair of directions is -l, so the facet's
         // specular term is taken at N.H = -n.l; the sample area is that of the mirrored facet.
+        // The law of a bounce (bounce_tracer.hpp) carries sqrt(cos_i cos_o): the two orders of
+        // a corner are then equal, as reciprocity demands (ray intensity g s_w per sample).
         const double nh = -dot(no, g.l);
         const Vec3 mirroredNormal{n[0], n[1], -n[2]};
         const double cosMirror = std::max(std::abs(dot(mirroredNormal, g.u)), 1e-9);
         mirrorArea[fi] = float(area * cosMirror);
         if (nh > 0)
           scene.doublePower[fi] =
-              static_cast<float>(groundReflectivity * material.specular(nh) * area / cellArea);
+              static_cast<float>(reciprocalFactor * groundReflectivity * material.specular(nh) *
+                                 std::sqrt(cosMirror * cosl) * area / cellArea);
         kind[fi] |= kDouble;
         if (scene.local()) {
           // The face's ground as an affine function of the mirrored face's view position
@@ -466,42 +609,34 @@ std::uint32_t countSamples(const PreparedScene& scene, const std::array<std::uin
   return static_cast<std::uint32_t>(std::min<std::uint64_t>(count, 0xFFFFFFFFu));
 }
 
-SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sensor,
-                               RenderStats* statsOut) {
-  const auto start = Clock::now();
-  RenderStats stats;
-  stats.renderer = context_.renderer();
-  stats.triangles = mesh.faces.size();
-  const SarGeometry g(sensor);
+// The sampling lattice, step 1: the sample spacing. k per azimuth cell exactly; in elevation
+// enough that ground (range per elevation tan theta) and walls (cot theta) both get k samples
+// per range cell, but at most 16 k on the ground so that steep incidence stays affordable.
+View sampleSpacing(const SensorConfig& sensor, const SarGeometry& g) {
   const int k = sensor.oversampling;
   const double da = sensor.azimuthSpacingM, dr = sensor.rangeSpacingM, s = g.rangeScale;
-
-  // Sampling: k per azimuth cell exactly; in elevation enough that ground (range per elevation
-  // tan theta) and walls (cot theta) both get k samples per range cell, but at most 16 k on the
-  // ground so that steep incidence stays affordable.
   View view;
   view.dx = da / k;
   const double slantSpacing = dr / s, tanT = std::tan(g.theta), cotT = 1.0 / tanT;
   view.dy = slantSpacing / (k * std::max(tanT, cotT));
   view.dy = std::max(view.dy, slantSpacing * cotT / (16.0 * k));
+  return view;
+}
 
-  const auto p0 = Clock::now();
-  const int threads = options_.threads > 0 ? options_.threads
-                                           : int(std::max(1u, std::thread::hardware_concurrency()));
-  PreparedScene scene = prepare(mesh, sensor, g, view, da * dr, dr, threads);
-  stats.prepareS = seconds(p0, Clock::now());
-  stats.degenerate = scene.degenerate;
-  stats.groundFaces = scene.ground;
+// The sampling lattice, step 2: the grid (explicit, or the scene's bounds incl. the mirrored
+// vertices' foot ranges when `mirrorBounds`) and the view's extent and depth range on it.
+SarGrid frameView(const TriangleMesh& mesh, const SensorConfig& sensor, const SarGeometry& g,
+                  const PreparedScene& scene, bool mirrorBounds, View& view) {
+  const int k = sensor.oversampling;
+  const double da = sensor.azimuthSpacingM, dr = sensor.rangeSpacingM, s = g.rangeScale;
   const Vec3& o = scene.origin;
   const double aO = g.azimuth(o), dO = g.slantRange(o);
-
   // Bounds of the view (relative) and of the grid (absolute), mirrored vertices included.
   double xMin = INFINITY, xMax = -INFINITY, yMin = INFINITY, yMax = -INFINITY, dMin = INFINITY,
          dMax = -INFINITY, rMin = INFINITY, rMax = -INFINITY;
   const std::size_t nv = mesh.vertices.size();
-  const bool mirror = sensor.doubleBounce && !scene.doubleFace.empty();
   for (std::size_t i = 0; i < nv; ++i) {
-    for (int m = 0; m < (mirror ? 2 : 1); ++m) {
+    for (int m = 0; m < (mirrorBounds ? 2 : 1); ++m) {
       Vec3 p{scene.vertices[3 * i], scene.vertices[3 * i + 1], scene.vertices[3 * i + 2]};
       if (m == 1) p[2] = scene.mirroredZ(std::uint32_t(i));
       const double x = g.azimuth(p), y = g.elevation(p), d = g.slantRange(p);
@@ -555,6 +690,455 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   if (double(view.rows) * double(view.cols) > 1e11)
     throw Error(concat("simulate: the sensor view needs ", view.cols, " x ", view.rows,
                        " samples; lower the oversampling or coarsen the spacing"));
+  return grid;
+}
+
+// What the scatter of a pass reads and writes: render()'s state of one render.
+struct ScatterContext {
+  const PreparedScene& scene;
+  const View& view;
+  SarImage& image;
+  Accumulators& acc;
+  const std::vector<float>& pointAzimuth;
+  std::atomic<std::size_t>& hiddenMirrored;
+  int k;
+  double da, dr, s, sinT, cosT;
+  std::size_t cols;
+  long long rows;
+  bool subpixel, gapShadow, coherent;
+  double phasePerPixel;
+  float localDepthSlack;
+  double depthSlackM, edgeTolerance;
+};
+
+// A sample covers `width` pixels of range around its centre (the facet's range per
+// elevation times the sample spacing): its power is split over the cells it overlaps, so
+// per-cell values do not jitter with the sample rows. Returns the centre's cell (or
+// kOutside); samples within float rounding of the grid's outer edges belong to the edge
+// cells. Power falling outside the grid's range extent is added to `outside`.
+template <class Add>
+std::size_t spreadRange(const ScatterContext& context, double rangeRel, double width, Add&& add,
+                        double power, double& outsideSink) {
+  const View& view = context.view;
+  const double dr = context.dr, da = context.da, edgeTolerance = context.edgeTolerance;
+  const std::size_t cols = context.cols;
+  const double x = (rangeRel - view.rangeEdgeRel) / dr;
+  double centre = std::floor(x);
+  if (centre == -1 && x > -edgeTolerance) centre = 0;
+  if (centre == double(cols) && x < cols + edgeTolerance) centre = double(cols) - 1;
+  const bool inside = centre >= 0 && centre < double(cols);
+  if (!(width > 1e-6) || width > 64) {
+    if (!inside) {
+      outsideSink += power * da * dr;
+      return kOutside;
+    }
+    add(std::size_t(centre), 1.0, x - (centre + 0.5));
+    return std::size_t(centre);
+  }
+  const double lo = x - 0.5 * width, hi = x + 0.5 * width;
+  double outside = 1.0;
+  for (double c = std::max(0.0, std::floor(lo)); c <= std::min(double(cols) - 1, hi); ++c) {
+    const double overlap = std::min(hi, c + 1) - std::max(lo, c);
+    if (overlap <= 0) continue;
+    // The share's own position: the middle of the overlap, from the cell's centre.
+    add(std::size_t(c), overlap / width, 0.5 * (std::max(lo, c) + std::min(hi, c + 1)) - c - 0.5);
+    outside -= overlap / width;
+  }
+  if (outside > 1e-9) outsideSink += outside * power * da * dr;
+  return inside ? std::size_t(centre) : kOutside;
+}
+
+// Scatter of one pass's samples in view columns [iBegin, iEnd) of a tile, rows of the
+// read-back bottom-up = increasing y. Every output cell of these columns belongs to grid rows
+// that no other range touches, and each range runs in the serial order: the sums are the
+// same bits for any number of threads.
+void scatterPass(const ScatterContext& context, int kind, long long tx, int tw, int th, double y0,
+                 std::size_t iBegin, std::size_t iEnd) {
+  const PreparedScene& scene = context.scene;
+  const View& view = context.view;
+  SarImage& image = context.image;
+  Accumulators& acc = context.acc;
+  const std::vector<float>& pointAzimuth = context.pointAzimuth;
+  std::atomic<std::size_t>& hiddenMirrored = context.hiddenMirrored;
+  const int k = context.k;
+  const double dr = context.dr, s = context.s, sinT = context.sinT, cosT = context.cosT;
+  const std::size_t cols = context.cols;
+  const long long rows = context.rows;
+  const bool subpixel = context.subpixel, gapShadow = context.gapShadow,
+             coherent = context.coherent;
+  const double phasePerPixel = context.phasePerPixel, depthSlackM = context.depthSlackM;
+  const float localDepthSlack = context.localDepthSlack;
+  auto spread = [&](double rangeRel, double width, auto&& add, double power, double& outsideSink) {
+    return spreadRange(context, rangeRel, width, add, power, outsideSink);
+  };
+  const std::uint32_t* ids = acc.ids[kind].data();
+  const float* depths = acc.depths[kind].data();
+  const double depthSpan = view.dHi - view.dLo;
+  const std::uint32_t* visibleIds = acc.ids[0].data();
+  const float* visibleDepths = acc.depths[0].data();
+  const bool local = scene.local();
+  std::vector<double>& outsideRows = acc.rowOutside[kind];
+  // Blocks of whole grid rows, about 64 view columns wide (four cache lines of ids): the
+  // samples of a block, taken elevation row by elevation row, write into a few grid rows at
+  // a time (a row-major sweep of the whole tile wrote one grid row per sample, a new cache
+  // line and page each time). Within a grid row the order of the sums is that of the full
+  // sweep (j, then i), so the bits do not change.
+  // (64 columns and a software prefetch 8 elevation rows ahead: -20 % scatter CPU against 16
+  // columns without prefetch, measured on bench_render --quick.)
+  constexpr int kBlockCols = 64, kPrefetch = 8;
+  const long long blockRows = std::max(1, kBlockCols / k);
+  long long rowOf[64];  // block width <= max(64, k) = 64 columns (k <= 64)
+  for (std::size_t b0 = iBegin; b0 < iEnd;) {
+    const long long firstRow = (tx + static_cast<long long>(b0)) / k;
+    const std::size_t b1 =
+        std::min<std::size_t>(iEnd, static_cast<std::size_t>((firstRow + blockRows) * k - tx));
+    for (std::size_t i = b0; i < b1; ++i) rowOf[i - b0] = (tx + static_cast<long long>(i)) / k;
+    for (int j = 0; j < th; ++j) {
+      const double y = y0 + (j + 0.5) * view.dy;
+      if (j + kPrefetch < th) {
+        for (std::size_t i = b0; i < b1; i += 16) {
+          __builtin_prefetch(ids + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
+          __builtin_prefetch(depths + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
+        }
+      }
+      for (std::size_t i = b0; i < b1; ++i) {
+        const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
+        const std::uint32_t id = ids[at];
+        if (!id) {
+          if (kind == 0 && gapShadow) acc.gapX[std::size_t(tx) + i] = NAN;  // no surface
+          continue;
+        }
+        const long long row = rowOf[i - b0];
+        if (row >= rows) continue;
+        const std::size_t rowBase = std::size_t(row) * cols;
+        double& outside = outsideRows[std::size_t(row)];
+        const double d = view.dLo + depthSpan * depths[at];
+        if (kind == 0) {
+          const std::uint32_t face = scene.visibleFace[id - 1];
+          const double power = scene.power[face], dominantShare = scene.dominant[face];
+          const double coverage = scene.coverage[face];
+          const bool layover = scene.layover[face];
+          double azimuthOffset = 0;
+          if (subpixel) {
+            const float point = pointAzimuth[face];
+            azimuthOffset =
+                (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
+                double(row) - 0.5;
+          }
+          const std::size_t centre = spread(
+              s * d, scene.rangeWidth[face],
+              [&](std::size_t c, double w, double rangeOffset) {
+                image.single[rowBase + c] += float(power * w);
+                image.dominant[rowBase + c] += float(power * dominantShare * w);
+                image.shadow[rowBase + c] += float(coverage * w);  // visible coverage
+                if (layover) image.layover[rowBase + c] += float(coverage * w);
+                if (subpixel) {
+                  image.azimuthOffset[rowBase + c] += float(power * w * azimuthOffset);
+                  image.rangeOffset[rowBase + c] += float(power * w * rangeOffset);
+                }
+                if (coherent) {
+                  const double a = std::sqrt(power * w);
+                  const double phase = phasePerPixel * (double(c) + 0.5 + rangeOffset);
+                  acc.coherentRe[0][rowBase + c] += float(a * std::cos(phase));
+                  acc.coherentIm[0][rowBase + c] += float(a * std::sin(phase));
+                  acc.coherentN[0][rowBase + c] += 1.f;
+                }
+              },
+              power, outside);
+          if (gapShadow) {
+            // A range hole: this sample's footprint begins beyond every earlier one of its
+            // azimuth line, by a step from the previous visible sample larger than either
+            // footprint (the range a continuous surface spans between the two rays): the
+            // surface between maps to the hole but is hidden, the radar shadow.
+            const std::size_t column = std::size_t(tx) + i;
+            // The footprint as spread() takes it (a point when narrower than 1e-6 or wider
+            // than 64 pixels), so that holes are exactly the ranges without visible coverage.
+            const double x = (s * d - view.rangeEdgeRel) / dr, rawW = scene.rangeWidth[face];
+            const double w = !(rawW > 1e-6) || rawW > 64 ? 0.0 : rawW;
+            const double lo = x - 0.5 * w, hi = x + 0.5 * w;
+            const double prevX = acc.gapX[column];
+            if (!std::isnan(prevX)) {
+              const double maxHi = acc.gapHi[column];
+              if (lo > maxHi && x - prevX > std::max(w, acc.gapW[column]) * (1 + 1e-3) + 1e-4) {
+                const double first = std::max(0.0, std::floor(maxHi));
+                const double last = std::min(double(cols) - 1, std::ceil(lo) - 1);
+                for (double c = first; c <= last; ++c)
+                  if (std::min(lo, c + 1) - std::max(maxHi, c) > 0)
+                    acc.occluded[rowBase + std::size_t(c)] = 1;
+              }
+              acc.gapHi[column] = std::max(maxHi, hi);
+            } else {
+              acc.gapHi[column] = hi;
+            }
+            acc.gapX[column] = x;
+            acc.gapW[column] = w;
+          }
+          if (centre == kOutside) continue;
+          image.incidence[rowBase + centre] += scene.incidenceDeg[face];
+          image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
+          image.count[rowBase + centre] += 1.f;
+        } else if (kind == 1) {
+          const std::uint32_t face = acc.peelFace[id - 1];
+          double none = 0;
+          spread(
+              s * d, scene.rangeWidth[face],
+              [&](std::size_t c, double, double) { acc.occluded[rowBase + c] = 1; }, 0.0, none);
+        } else {
+          // Only mirrored facets are drawn: the ray met no real facet first when its visible
+          // hit is mirror-plane ground (or nothing). Any real facet above the plane lies
+          // nearer than every mirrored one, so this is the depth test of real + mirrored.
+          const std::uint32_t visible = visibleIds[at];
+          if (visible && !scene.isGround[scene.visibleFace[visible - 1]]) continue;
+          const std::uint32_t face = acc.mirrorFace[(id & ~kMirroredBit) - 1];
+          const double power = scene.doublePower[face];
+          if (power <= 0) continue;
+          // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
+          const double zMirrored = y * sinT - d * cosT;
+          double ground = scene.groundZRel;
+          if (local) {
+            // Local planes: the mirrored point must lie behind the visible ground, and the
+            // foot is at the face's ground under the sample.
+            if (visible && depths[at] < visibleDepths[at] - localDepthSlack) continue;
+            const auto& plane = scene.footPlane[face];
+            const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
+            ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
+          }
+          // The return leg: the real facet point (z = 2 g - z') must be the surface the
+          // visible pass sees at its own sample (within the facet's depth change over one
+          // sample); when something nearer hides it, as the back wall from inside, the
+          // path cannot return. (Unchecked when that sample lies in another tile.)
+          const double dz = 2 * (ground - zMirrored);
+          const long long jReal =
+              static_cast<long long>(std::floor((y + sinT * dz - y0) / view.dy));
+          if (jReal >= 0 && jReal < th) {
+            const std::size_t atReal = std::size_t(jReal) * std::size_t(tw) + i;
+            if (visibleIds[atReal]) {
+              const double dReal = d - cosT * dz;
+              const double dSeen = view.dLo + depthSpan * visibleDepths[atReal];
+              const double tolerance = scene.rangeWidth[face] * dr / s + depthSlackM;
+              if (dSeen < dReal - tolerance) {
+                hiddenMirrored.fetch_add(1, std::memory_order_relaxed);
+                continue;
+              }
+            }
+          }
+          const double foot = d + cosT * (zMirrored - ground);
+          double rangeOffset = 0;
+          const std::size_t c = spread(
+              s * foot, 0.0, [&](std::size_t, double, double inCell) { rangeOffset = inCell; },
+              power, outside);
+          if (c == kOutside) continue;
+          image.doubles[rowBase + c] += float(power);
+          if (subpixel) {
+            const float point = pointAzimuth[face];
+            const double azimuthOffset =
+                (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
+                double(row) - 0.5;
+            acc.doubleAzimuth[rowBase + c] += float(power * azimuthOffset);
+            acc.doubleRange[rowBase + c] += float(power * rangeOffset);
+          }
+          image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
+          acc.countDouble[rowBase + c] += 1.f;                                  // the double
+          if (coherent) {
+            const double a = std::sqrt(double(power));
+            const double phase = phasePerPixel * (double(c) + 0.5 + rangeOffset);
+            acc.coherentRe[1][rowBase + c] += float(a * std::cos(phase));
+            acc.coherentIm[1][rowBase + c] += float(a * std::sin(phase));
+            acc.coherentN[1][rowBase + c] += 1.f;
+          }
+        }
+      }
+    }
+    b0 = b1;
+  }
+}
+
+// A traced return placed in the grid: its cell, power, dominant share, sub-pixel offsets and
+// fractional range column (for the phase), bounce level.
+struct TracedHit {
+  std::size_t cell;
+  float power, dominant, azimuthOffset, rangeOffset, columnX;
+  std::uint8_t level;
+};
+
+// One view tile's visible-pass read-back (tile origin tx, size tw x th, y0 its first row's
+// elevation edge).
+struct TracedTile {
+  long long tx;
+  int tw, th;
+  double y0;
+  const std::uint32_t* ids;
+  const float* depths;
+};
+
+// Traced bounces of one tile (no GL): every visible sample's specular path (bounce_tracer.hpp),
+// on `threads` ranges of view columns; range c collects its returns in sample order into
+// hits[c] (and the power beyond the grid into outside[c]). Per view column, the first segments
+// of its samples are traced together (Embree's coherent stream: one column's rays are nearly
+// parallel), then each path on its own; the grouping is by column, so it does not depend on
+// the number of threads.
+void tracedReturnsOfTile(const detail::BounceTracer& tracer, const SarGeometry& g, const View& view,
+                         const SarGrid& grid, const std::vector<float>& tube, int bounces,
+                         bool coherent, int threads, const TracedTile& tile,
+                         std::vector<std::vector<TracedHit>>& hitsOf,
+                         std::vector<double>& outside) {
+  for (auto& hits : hitsOf) hits.clear();
+  std::fill(outside.begin(), outside.end(), 0.0);
+  const double depthSpan = view.dHi - view.dLo, da = grid.azimuthSpacingM, dr = grid.rangeSpacingM,
+               s = g.rangeScale;
+  const std::size_t cols = std::size_t(grid.cols);
+  detail::parallelRanges(
+      threads, std::size_t(tile.tw), 1, [&](int chunk, std::size_t b, std::size_t e) {
+        auto& hits = hitsOf[std::size_t(chunk)];
+        detail::BounceReturn returns[4];
+        struct Start {
+          Vec3 p;
+          double d;
+          std::uint32_t entry;
+        };
+        std::vector<Start> starts;
+        std::vector<detail::FirstSegment> segments;
+        for (std::size_t i = b; i < e; ++i) {
+          const double x = view.xLo + (double(tile.tx) + double(i) + 0.5) * view.dx;
+          starts.clear();
+          segments.clear();
+          for (int j = 0; j < tile.th; ++j) {
+            const std::size_t at = std::size_t(j) * std::size_t(tile.tw) + i;
+            const std::uint32_t id = tile.ids[at];
+            if (!id || !(tube[id - 1] > 0)) continue;
+            const double y = tile.y0 + (j + 0.5) * view.dy;
+            const double d = view.dLo + depthSpan * tile.depths[at];
+            const Vec3 p{x * g.f[0] + y * g.e[0] - d * g.u[0], x * g.f[1] + y * g.e[1] - d * g.u[1],
+                         x * g.f[2] + y * g.e[2] - d * g.u[2]};
+            detail::FirstSegment segment;
+            if (!detail::firstSegment(tracer, g, p, id - 1, &segment)) continue;
+            starts.push_back({p, d, id - 1});
+            segments.push_back(segment);
+          }
+          tracer.intersectAll(segments);
+          for (std::size_t q0 = 0; q0 < starts.size(); ++q0) {
+            const Start& first = starts[q0];
+            const int n = detail::followSpecularPath(tracer, g, first.p, first.entry, first.d,
+                                                     tube[first.entry], bounces, coherent, returns,
+                                                     &segments[q0]);
+            for (int q = 0; q < n; ++q) {
+              const detail::BounceReturn& r = returns[q];
+              const double rowX = (r.azimuth - view.xLo) / da;
+              const double colX = (s * r.slantRange - view.rangeEdgeRel) / dr;
+              const double row = std::floor(rowX), col = std::floor(colX);
+              if (!(row >= 0 && row < double(grid.rows) && col >= 0 && col < double(cols))) {
+                outside[std::size_t(chunk)] += r.power * da * dr;
+                continue;
+              }
+              hits.push_back({std::size_t(row) * cols + std::size_t(col), float(r.power),
+                              float(r.dominant), float(rowX - row - 0.5), float(colX - col - 0.5),
+                              float(colX), std::uint8_t(r.level)});
+            }
+          }
+        }
+      });
+}
+
+// Adds the traced returns to the layers, range by range in order (the serial order: the same
+// bits for any number of threads); returns their number.
+std::size_t addTracedHits(const std::vector<std::vector<TracedHit>>& hitsOf, bool coherent,
+                          double phasePerPixel, SarImage& image, Accumulators& acc) {
+  const bool subpixel = !image.azimuthOffset.empty();
+  std::size_t n = 0;
+  for (const auto& hits : hitsOf) {
+    for (const TracedHit& h : hits) {
+      (*image.bounceLayer(h.level))[h.cell] += h.power;
+      image.intensity[h.cell] += h.dominant;  // the dominant share, as the mirror's
+      acc.countDouble[h.cell] += 1.f;
+      if (subpixel) {
+        acc.doubleAzimuth[h.cell] += h.power * h.azimuthOffset;
+        acc.doubleRange[h.cell] += h.power * h.rangeOffset;
+      }
+      if (coherent) {
+        const double a = std::sqrt(double(h.power)), phase = phasePerPixel * double(h.columnX);
+        acc.coherentRe[1][h.cell] += float(a * std::cos(phase));
+        acc.coherentIm[1][h.cell] += float(a * std::sin(phase));
+        acc.coherentN[1][h.cell] += 1.f;
+      }
+    }
+    n += hits.size();
+  }
+  return n;
+}
+
+// The layers from the sums (per cell: any split of the cells gives the same bits): intensity
+// = the bounce levels' sum, the dominant share (the coherent sums' with coherent summation),
+// shadow, layover, means of incidence and height, counts, sub-pixel offsets.
+void GlSarRenderer::finishLayers(SarImage& image, const SensorConfig& sensor, double originZ,
+                                 int threads) {
+  const int bounces = sensor.bounces();
+  const bool coherent = sensor.summation == "coherent";
+  const bool subpixel = !image.azimuthOffset.empty();
+  const std::size_t cells = image.grid.cells();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  detail::parallelRanges(threads, cells, 4096, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t c = b; c < e; ++c) {
+      image.dominant[c] += image.intensity[c];  // the multi-bounce dominant share
+      float sum = image.single[c] + image.doubles[c];
+      for (int level = 3; level <= bounces; ++level) sum += (*image.bounceLayer(level))[c];
+      image.intensity[c] = sum;
+      if (coherent) {
+        // The coherent sum of the cell's returns is its deterministic (dominant) part: n equal
+        // phases give all of their power, random phases about one return's share (the
+        // speckle). Single and multiple bounces are taken apart (|Z|^2 / n of a mixed sum
+        // would dilute a corner's in-phase returns with the plates' random ones).
+        double coherentPower = 0;
+        for (int q = 0; q < 2; ++q) {
+          const double re = acc_.coherentRe[q][c], im = acc_.coherentIm[q][c];
+          const double n = acc_.coherentN[q][c];
+          if (n > 0) coherentPower += (re * re + im * im) / n;
+        }
+        image.dominant[c] = float(std::min<double>(sum, coherentPower));
+      }
+      image.shadow[c] = acc_.occluded[c] ? 1.f - std::min(1.f, image.shadow[c]) : 0.f;
+      image.layover[c] = std::min(1.f, image.layover[c]);
+      const float n = image.count[c];
+      image.incidence[c] = n > 0 ? image.incidence[c] / n : nan;
+      image.height[c] = n > 0 ? static_cast<float>(originZ + image.height[c] / double(n)) : nan;
+      image.count[c] = n + acc_.countDouble[c];
+      if (subpixel) {
+        const float p = image.intensity[c];
+        image.azimuthOffset[c] = p > 0 ? (image.azimuthOffset[c] + acc_.doubleAzimuth[c]) / p : 0.f;
+        image.rangeOffset[c] = p > 0 ? (image.rangeOffset[c] + acc_.doubleRange[c]) / p : 0.f;
+      }
+    }
+  });
+}
+
+SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sensor,
+                               RenderStats* statsOut) {
+  const auto start = Clock::now();
+  RenderStats stats;
+  stats.renderer = context_.renderer();
+  stats.triangles = mesh.faces.size();
+  const SarGeometry g(sensor);
+  const int k = sensor.oversampling;
+  const double da = sensor.azimuthSpacingM, dr = sensor.rangeSpacingM, s = g.rangeScale;
+
+  View view = sampleSpacing(sensor, g);
+
+  const auto p0 = Clock::now();
+  const int threads = options_.threads > 0 ? options_.threads
+                                           : int(std::max(1u, std::thread::hardware_concurrency()));
+  PreparedScene scene = prepare(mesh, sensor, g, view, da * dr, dr, threads);
+  stats.prepareS = seconds(p0, Clock::now());
+  stats.degenerate = scene.degenerate;
+  stats.groundFaces = scene.ground;
+  const Vec3& o = scene.origin;
+  const BounceMethod method = chooseBounceMethod(mesh, sensor, g, scene, threads, stats);
+
+  // (The mirrored vertices bound the view whatever the bounce method, so that the single
+  // bounce is sampled alike by every method.)
+  const bool mirrorBounds = sensor.bounces() >= 2 && !scene.doubleFace.empty();
+  const bool mirror = mirrorBounds && method == BounceMethod::Mirror;
+  const bool traced = method == BounceMethod::Traced && !scene.visibleFace.empty();
+  const SarGrid grid = frameView(mesh, sensor, g, scene, mirrorBounds, view);
+  const std::size_t nv = mesh.vertices.size();
   stats.viewCols = view.cols;
   stats.viewRows = view.rows;
 
@@ -564,6 +1148,9 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   const bool subpixel = sensor.psf && sensor.psfPosition == "subpixel";
   const bool peelShadow = sensor.shadow && sensor.shadowMethod == "peel";
   const bool gapShadow = sensor.shadow && !peelShadow;
+  const bool coherent = sensor.summation == "coherent";
+  // Two-way phase 4 pi r / lambda per pixel of range (r in slant metres from the grid's edge).
+  const double phasePerPixel = 4 * M_PI * (dr / s) / sensor.wavelengthM;
   if (gapShadow) {
     const double none = std::numeric_limits<double>::quiet_NaN();
     for (auto* v : {&acc_.gapX, &acc_.gapW, &acc_.gapHi}) v->assign(std::size_t(view.cols), none);
@@ -593,10 +1180,16 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     // The layers double as accumulators (zeroed; fresh memory for the caller, faulted in by
     // all threads at once), plus two per-cell buffers the renderer keeps between renders.
     const auto a0 = Clock::now();
-    std::vector<float>* layers[] = {
+    std::vector<std::vector<float>*> layers = {
         &image.intensity, &image.single,    &image.doubles, &image.dominant, &image.shadow,
         &image.layover,   &image.incidence, &image.height,  &image.count,    &acc_.countDouble};
-    detail::parallelRanges(threads, std::size(layers), 1, [&](int, std::size_t b, std::size_t e) {
+    for (int level = 3; level <= sensor.bounces(); ++level)
+      layers.push_back(image.bounceLayer(level));
+    if (coherent)
+      for (int q = 0; q < 2; ++q)
+        for (auto* v : {&acc_.coherentRe[q], &acc_.coherentIm[q], &acc_.coherentN[q]})
+          layers.push_back(v);
+    detail::parallelRanges(threads, layers.size(), 1, [&](int, std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
         if (layers[i] == &acc_.countDouble && acc_.countDouble.size() == cells)
           std::fill(acc_.countDouble.begin(), acc_.countDouble.end(), 0.f);
@@ -671,10 +1264,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
   gl.UseProgram(program_);
   const GLint uClip = gl.GetUniformLocation(program_, "clipFromScene");
   const GLint uMirrorZ2 = gl.GetUniformLocation(program_, "mirrorZ2");
-  const GLint uMirrored = gl.GetUniformLocation(program_, "mirrored");
   const GLint uLocalGround = gl.GetUniformLocation(program_, "localGround");
-  const GLint uIdBase = gl.GetUniformLocation(program_, "idBase");
-  const GLint uPeel = gl.GetUniformLocation(program_, "peel");
   const GLint uPeelEps = gl.GetUniformLocation(program_, "peelEpsilon");
   gl.Uniform1f(uMirrorZ2, float(2 * scene.groundZRel));
   gl.Uniform1i(uLocalGround, scene.local() ? 1 : 0);
@@ -729,6 +1319,9 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     }
     return lo < view.xLo || hi > viewXHi;
   };
+  // Per visible entry: a sample's share of the sensor's beam (the triangle's projected area per
+  // sample / cell area), the tube a traced path starts with.
+  std::vector<float> tube(traced ? nVisible : 0, 0.f);
   bool normalized = false;
   auto normalize = [&] {
     if (normalized) return;
@@ -740,6 +1333,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       const double n = cropped(face) ? scene.projectedArea[i] / sampleArea : counts[i];
       if (n == 0) stats.energyUnsampled += scene.power[face] * da * dr;
       scene.power[face] = n > 0 ? float(scene.power[face] / n) : 0.f;
+      if (traced && n > 0) tube[i] = float(scene.projectedArea[i] / n / (da * dr));
     }
     stats.countS += seconds(c0, Clock::now());
   };
@@ -769,198 +1363,39 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
       detail::assignFresh(acc_.depths[p], tileSamples, 0.f);
     }
   }
-  // A sample covers `width` pixels of range around its centre (the facet's range per
-  // elevation times the sample spacing): its power is split over the cells it overlaps, so
-  // per-cell values do not jitter with the sample rows. Returns the centre's cell (or
-  // kOutside); samples within float rounding of the grid's outer edges belong to the edge
-  // cells. Power falling outside the grid's range extent is added to `outside`.
   const double edgeTolerance =
       1e-5 + 4e-7 * s * std::max(std::abs(view.dLo), std::abs(view.dHi)) / dr;
-  auto spread = [&](double rangeRel, double width, auto&& add, double power,
-                    double& outsideSink) -> std::size_t {
-    const double x = (rangeRel - view.rangeEdgeRel) / dr;
-    double centre = std::floor(x);
-    if (centre == -1 && x > -edgeTolerance) centre = 0;
-    if (centre == double(cols) && x < cols + edgeTolerance) centre = double(cols) - 1;
-    const bool inside = centre >= 0 && centre < double(cols);
-    if (!(width > 1e-6) || width > 64) {
-      if (!inside) {
-        outsideSink += power * da * dr;
-        return kOutside;
-      }
-      add(std::size_t(centre), 1.0, x - (centre + 0.5));
-      return std::size_t(centre);
-    }
-    const double lo = x - 0.5 * width, hi = x + 0.5 * width;
-    double outside = 1.0;
-    for (double c = std::max(0.0, std::floor(lo)); c <= std::min(double(cols) - 1, hi); ++c) {
-      const double overlap = std::min(hi, c + 1) - std::max(lo, c);
-      if (overlap <= 0) continue;
-      // The share's own position: the middle of the overlap, from the cell's centre.
-      add(std::size_t(c), overlap / width, 0.5 * (std::max(lo, c) + std::min(hi, c + 1)) - c - 0.5);
-      outside -= overlap / width;
-    }
-    if (outside > 1e-9) outsideSink += outside * power * da * dr;
-    return inside ? std::size_t(centre) : kOutside;
-  };
 
   // Window-depth slack of the local-ground test (a mirrored point at the ground itself, as the
   // foot of a wall, must not be lost to float rounding of the two passes' depths).
   const float localDepthSlack =
       float((1e-3 + 1e-5 * (view.dHi - view.dLo)) / (view.dHi - view.dLo));
-  // Scatter of one pass's samples in view columns [iBegin, iEnd) of a tile, rows of the
-  // read-back bottom-up = increasing y. Every output cell of these columns belongs to grid rows
-  // that no other range touches, and each range runs in the serial order: the sums are the
-  // same bits for any number of threads.
+  const double depthSlackM = 1e-3 + 1e-5 * (view.dHi - view.dLo);  // the same in metres
+  std::atomic<std::size_t> hiddenMirrored{0};
+  const ScatterContext scatterContext{scene,
+                                      view,
+                                      image,
+                                      acc_,
+                                      pointAzimuth,
+                                      hiddenMirrored,
+                                      k,
+                                      da,
+                                      dr,
+                                      s,
+                                      sinT,
+                                      cosT,
+                                      cols,
+                                      rows,
+                                      subpixel,
+                                      gapShadow,
+                                      coherent,
+                                      phasePerPixel,
+                                      localDepthSlack,
+                                      depthSlackM,
+                                      edgeTolerance};
   auto scatter = [&](int kind, long long tx, int tw, int th, double y0, std::size_t iBegin,
                      std::size_t iEnd) {
-    const std::uint32_t* ids = acc_.ids[kind].data();
-    const float* depths = acc_.depths[kind].data();
-    const double depthSpan = view.dHi - view.dLo;
-    const std::uint32_t* visibleIds = acc_.ids[0].data();
-    const float* visibleDepths = acc_.depths[0].data();
-    const bool local = scene.local();
-    std::vector<double>& outsideRows = acc_.rowOutside[kind];
-    // Blocks of whole grid rows, about 64 view columns wide (four cache lines of ids): the
-    // samples of a block, taken elevation row by elevation row, write into a few grid rows at
-    // a time (a row-major sweep of the whole tile wrote one grid row per sample, a new cache
-    // line and page each time). Within a grid row the order of the sums is that of the full
-    // sweep (j, then i), so the bits do not change.
-    // (64 columns and a software prefetch 8 elevation rows ahead: -20 % scatter CPU against 16
-    // columns without prefetch, measured on bench_render --quick.)
-    constexpr int kBlockCols = 64, kPrefetch = 8;
-    const long long blockRows = std::max(1, kBlockCols / k);
-    long long rowOf[64];  // block width <= max(64, k) = 64 columns (k <= 64)
-    for (std::size_t b0 = iBegin; b0 < iEnd;) {
-      const long long firstRow = (tx + static_cast<long long>(b0)) / k;
-      const std::size_t b1 =
-          std::min<std::size_t>(iEnd, static_cast<std::size_t>((firstRow + blockRows) * k - tx));
-      for (std::size_t i = b0; i < b1; ++i) rowOf[i - b0] = (tx + static_cast<long long>(i)) / k;
-      for (int j = 0; j < th; ++j) {
-        const double y = y0 + (j + 0.5) * view.dy;
-        if (j + kPrefetch < th) {
-          for (std::size_t i = b0; i < b1; i += 16) {
-            __builtin_prefetch(ids + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
-            __builtin_prefetch(depths + std::size_t(j + kPrefetch) * std::size_t(tw) + i);
-          }
-        }
-        for (std::size_t i = b0; i < b1; ++i) {
-          const std::size_t at = std::size_t(j) * std::size_t(tw) + i;
-          const std::uint32_t id = ids[at];
-          if (!id) {
-            if (kind == 0 && gapShadow) acc_.gapX[std::size_t(tx) + i] = NAN;  // no surface
-            continue;
-          }
-          const long long row = rowOf[i - b0];
-          if (row >= rows) continue;
-          const std::size_t rowBase = std::size_t(row) * cols;
-          double& outside = outsideRows[std::size_t(row)];
-          const double d = view.dLo + depthSpan * depths[at];
-          if (kind == 0) {
-            const std::uint32_t face = scene.visibleFace[id - 1];
-            const double power = scene.power[face], dominantShare = scene.dominant[face];
-            const double coverage = scene.coverage[face];
-            const bool layover = scene.layover[face];
-            double azimuthOffset = 0;
-            if (subpixel) {
-              const float point = pointAzimuth[face];
-              azimuthOffset =
-                  (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
-                  double(row) - 0.5;
-            }
-            const std::size_t centre = spread(
-                s * d, scene.rangeWidth[face],
-                [&](std::size_t c, double w, double rangeOffset) {
-                  image.single[rowBase + c] += float(power * w);
-                  image.dominant[rowBase + c] += float(power * dominantShare * w);
-                  image.shadow[rowBase + c] += float(coverage * w);  // visible coverage
-                  if (layover) image.layover[rowBase + c] += float(coverage * w);
-                  if (subpixel) {
-                    image.azimuthOffset[rowBase + c] += float(power * w * azimuthOffset);
-                    image.rangeOffset[rowBase + c] += float(power * w * rangeOffset);
-                  }
-                },
-                power, outside);
-            if (gapShadow) {
-              // A range hole: this sample's footprint begins beyond every earlier one of its
-              // azimuth line, by a step from the previous visible sample larger than either
-              // footprint (the range a continuous surface spans between the two rays): the
-              // surface between maps to the hole but is hidden, the radar shadow.
-              const std::size_t column = std::size_t(tx) + i;
-              // The footprint as spread() takes it (a point when narrower than 1e-6 or wider
-              // than 64 pixels), so that holes are exactly the ranges without visible coverage.
-              const double x = (s * d - view.rangeEdgeRel) / dr, rawW = scene.rangeWidth[face];
-              const double w = !(rawW > 1e-6) || rawW > 64 ? 0.0 : rawW;
-              const double lo = x - 0.5 * w, hi = x + 0.5 * w;
-              const double prevX = acc_.gapX[column];
-              if (!std::isnan(prevX)) {
-                const double maxHi = acc_.gapHi[column];
-                if (lo > maxHi && x - prevX > std::max(w, acc_.gapW[column]) * (1 + 1e-3) + 1e-4) {
-                  const double first = std::max(0.0, std::floor(maxHi));
-                  const double last = std::min(double(cols) - 1, std::ceil(lo) - 1);
-                  for (double c = first; c <= last; ++c)
-                    if (std::min(lo, c + 1) - std::max(maxHi, c) > 0)
-                      acc_.occluded[rowBase + std::size_t(c)] = 1;
-                }
-                acc_.gapHi[column] = std::max(maxHi, hi);
-              } else {
-                acc_.gapHi[column] = hi;
-              }
-              acc_.gapX[column] = x;
-              acc_.gapW[column] = w;
-            }
-            if (centre == kOutside) continue;
-            image.incidence[rowBase + centre] += scene.incidenceDeg[face];
-            image.height[rowBase + centre] += static_cast<float>(y * sinT - d * cosT);
-            image.count[rowBase + centre] += 1.f;
-          } else if (kind == 1) {
-            const std::uint32_t face = acc_.peelFace[id - 1];
-            double none = 0;
-            spread(
-                s * d, scene.rangeWidth[face],
-                [&](std::size_t c, double, double) { acc_.occluded[rowBase + c] = 1; }, 0.0, none);
-          } else {
-            // Only mirrored facets are drawn: the ray met no real facet first when its visible
-            // hit is mirror-plane ground (or nothing). Any real facet above the plane lies
-            // nearer than every mirrored one, so this is the depth test of real + mirrored.
-            const std::uint32_t visible = visibleIds[at];
-            if (visible && !scene.isGround[scene.visibleFace[visible - 1]]) continue;
-            const std::uint32_t face = acc_.mirrorFace[(id & ~kMirroredBit) - 1];
-            const double power = scene.doublePower[face];
-            if (power <= 0) continue;
-            // Mirrored point z' = y sin - d cos; its foot lies at d + cos (z' - z0).
-            const double zMirrored = y * sinT - d * cosT;
-            double ground = scene.groundZRel;
-            if (local) {
-              // Local planes: the mirrored point must lie behind the visible ground, and the
-              // foot is at the face's ground under the sample.
-              if (visible && depths[at] < visibleDepths[at] - localDepthSlack) continue;
-              const auto& plane = scene.footPlane[face];
-              const double x = view.xLo + (double(tx) + double(i) + 0.5) * view.dx;
-              ground = double(plane[0]) * x + double(plane[1]) * y + double(plane[2]);
-            }
-            const double foot = d + cosT * (zMirrored - ground);
-            double rangeOffset = 0;
-            const std::size_t c = spread(
-                s * foot, 0.0, [&](std::size_t, double, double inCell) { rangeOffset = inCell; },
-                power, outside);
-            if (c == kOutside) continue;
-            image.doubles[rowBase + c] += float(power);
-            if (subpixel) {
-              const float point = pointAzimuth[face];
-              const double azimuthOffset =
-                  (std::isnan(point) ? (double(tx) + double(i) + 0.5) / k : double(point)) -
-                  double(row) - 0.5;
-              acc_.doubleAzimuth[rowBase + c] += float(power * azimuthOffset);
-              acc_.doubleRange[rowBase + c] += float(power * rangeOffset);
-            }
-            image.intensity[rowBase + c] += float(power * scene.dominant[face]);  // dominant of
-            acc_.countDouble[rowBase + c] += 1.f;                                 // the double
-          }
-        }
-      }
-      b0 = b1;
-    }
+    scatterPass(scatterContext, kind, tx, tw, th, y0, iBegin, iEnd);
   };
   // One pass's scatter split over grid rows into `threads` ranges.
   auto scatterAll = [&](int kind, long long tx, int tw, int th, double y0) {
@@ -1033,51 +1468,26 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
     return 0;
   };
 
+  // Traced bounces (tracedReturnsOfTile, addTracedHits): per tile, after its visible pass.
+  std::vector<std::vector<TracedHit>> tracedHits(std::size_t(std::max(1, threads)));
+  std::vector<double> tracedOutsideOf(tracedHits.size(), 0.0);
+  double tracedOutside = 0;
+  const int bounces = sensor.bounces();
+  auto traceTile = [&](long long tx, int tw, int th, double y0) {
+    const TracedTile readBack{tx, tw, th, y0, acc_.ids[0].data(), acc_.depths[0].data()};
+    tracedReturnsOfTile(*tracer_, g, view, grid, tube, bounces, coherent, threads, readBack,
+                        tracedHits, tracedOutsideOf);
+    stats.tracedReturns += addTracedHits(tracedHits, coherent, phasePerPixel, image, acc_);
+    for (double v : tracedOutsideOf) tracedOutside += v;
+  };
+
   forEachTile([&](long long tx, long long ty, int tw, int th, double y0) {
     ++stats.tiles;
-    auto pass = [&](int fbo, int peel, bool doubleBounce) {
-      auto r0 = Clock::now();
-      const int slot = doubleBounce ? 2 : peel;
-      gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_[fbo]);
-      const GLuint zeroId[4] = {0, 0, 0, 0};
-      const GLfloat one = 1.0f;
-      gl.ClearBufferuiv(GL_COLOR, 0, zeroId);
-      gl.ClearBufferfv(GL_DEPTH, 0, &one);
-      gl.Uniform1i(uPeel, peel);
-      if (peel) {
-        gl.ActiveTexture(GL_TEXTURE0);
-        gl.BindTexture(GL_TEXTURE_2D, depthTex_[0]);
-      }
-      auto draw = [&](GLuint indexBuffer, std::size_t count, int mirrored, GLuint base) {
-        if (!count) return;
-        gl.Uniform1i(uMirrored, mirrored);
-        gl.Uniform1ui(uIdBase, base);
-        gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, indexBuffer);
-        gl.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr);
-      };
-      if (doubleBounce)
-        draw(buffers[3], acc_.mirrorIdx.size(), 1, kMirroredBit);
-      else if (peel)
-        draw(buffers[2], acc_.peelIdx.size(), 0, 0);
-      else
-        draw(buffers[1], scene.visibleIdx.size(), 0, 0);
-      gl.Finish();
-      auto r1 = Clock::now();
-      gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
-      gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-      gl.ReadPixels(0, 0, tw, th, GL_RED_INTEGER, GL_UNSIGNED_INT, acc_.ids[slot].data());
-      gl.ReadPixels(0, 0, tw, th, GL_DEPTH_COMPONENT, GL_FLOAT, acc_.depths[slot].data());
-      if (peel) gl.BindTexture(GL_TEXTURE_2D, 0);
-      checkGl(doubleBounce ? "double-bounce pass" : peel ? "shadow pass" : "visibility pass");
-      auto r2 = Clock::now();
-      stats.renderS += seconds(r0, r1);
-      stats.readbackS += seconds(r1, r2);
-    };
 
     if (scene.visibleFace.empty()) return;
     // The scatter of a pass runs on worker threads while the GL thread draws the next one
     // (each pass writes its own layers; the double bounce reads the visible ids, read-only).
-    pass(0, 0, false);
+    drawPass(Pass::Visible, buffers[1], scene.visibleIdx.size(), tw, th, stats);
     normalize();
     detail::Background visibleJob(threads > 1, [&] { scatterAll(0, tx, tw, th, y0); });
     // The double-bounce pass draws only the mirrored faces that can give one: a mirrored face
@@ -1167,7 +1577,7 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                  });
       stats.cullS += seconds(q0, Clock::now());
       stats.shadowTriangles += acc_.peelFace.size();
-      pass(1, 1, false);
+      drawPass(Pass::Shadow, buffers[2], acc_.peelIdx.size(), tw, th, stats);
       peelJob.emplace(threads > 1, [&] { scatterAll(1, tx, tw, th, y0); });
     }
     if (mirror) {
@@ -1177,10 +1587,17 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
                  [&](std::size_t q) { return !options_.cull || acc_.mirrorKeep[q] != 0; });
       stats.cullS += seconds(q0, Clock::now());
       stats.mirrorTriangles += acc_.mirrorFace.size();
-      pass(1, 0, true);
+      drawPass(Pass::Mirrored, buffers[3], acc_.mirrorIdx.size(), tw, th, stats);
     }
     const auto c0 = Clock::now();
     if (mirror) scatterAll(2, tx, tw, th, y0);
+    if (traced) {
+      const auto trace0 = Clock::now();
+      traceTile(tx, tw, th, y0);
+      const double traceSeconds = seconds(trace0, Clock::now());
+      stats.traceS += traceSeconds;
+      stats.scatterS -= traceSeconds;  // the scatter column without the tracing
+    }
     visibleJob.join();
     if (peelJob) peelJob->join();
     stats.scatterS += seconds(c0, Clock::now());
@@ -1206,26 +1623,17 @@ SarImage GlSarRenderer::render(const TriangleMesh& mesh, const SensorConfig& sen
 
   // Layers from the sums (per cell: any split of the cells gives the same bits).
   const auto l0 = Clock::now();
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  detail::parallelRanges(threads, cells, 4096, [&](int, std::size_t b, std::size_t e) {
-    for (std::size_t c = b; c < e; ++c) {
-      image.dominant[c] += image.intensity[c];  // the double bounce's dominant share
-      image.intensity[c] = image.single[c] + image.doubles[c];
-      image.shadow[c] = acc_.occluded[c] ? 1.f - std::min(1.f, image.shadow[c]) : 0.f;
-      image.layover[c] = std::min(1.f, image.layover[c]);
-      const float n = image.count[c];
-      image.incidence[c] = n > 0 ? image.incidence[c] / n : nan;
-      image.height[c] = n > 0 ? static_cast<float>(o[2] + image.height[c] / double(n)) : nan;
-      image.count[c] = n + acc_.countDouble[c];
-      if (subpixel) {
-        const float p = image.intensity[c];
-        image.azimuthOffset[c] = p > 0 ? (image.azimuthOffset[c] + acc_.doubleAzimuth[c]) / p : 0.f;
-        image.rangeOffset[c] = p > 0 ? (image.rangeOffset[c] + acc_.doubleRange[c]) / p : 0.f;
-      }
-    }
-  });
+  finishLayers(image, sensor, o[2], threads);
   for (const auto& perRow : acc_.rowOutside)
     for (double v : perRow) stats.energyOutsideGrid += v;
+  stats.energyOutsideGrid += tracedOutside;
+  stats.mirrorHiddenSamples = hiddenMirrored.load();
+  stats.energyPerBounce.clear();
+  for (int level = 1; level <= bounces; ++level) {
+    double sum = 0;
+    for (float v : *image.bounceLayer(level)) sum += v;
+    stats.energyPerBounce.push_back(sum * da * dr);
+  }
   stats.scatterS += seconds(l0, Clock::now());
   stats.totalS = seconds(start, Clock::now());
   if (statsOut) *statsOut = stats;

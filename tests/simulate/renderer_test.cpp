@@ -11,65 +11,11 @@
 
 #include "lisar/core/error.hpp"
 #include "lisar/simulate/psf.hpp"
+#include "render_scenes.hpp"
 #include "test_support.hpp"
 
 namespace lisar {
 namespace {
-
-constexpr double kDeg = M_PI / 180.0;
-
-SarRenderer& renderer() {
-  static std::unique_ptr<SarRenderer> instance = makeGlSarRenderer();
-  return *instance;
-}
-
-// An axis-aligned rectangle [x0, x1] x [y0, y1] at height z, normal up, as two triangles.
-void addRectangle(TriangleMesh& mesh, double x0, double y0, double x1, double y1, double z,
-                  int material = 0) {
-  const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-  mesh.vertices.insert(mesh.vertices.end(), {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}});
-  mesh.faces.push_back({base, base + 1, base + 2});
-  mesh.faces.push_back({base, base + 2, base + 3});
-  mesh.material.push_back(material);
-  mesh.material.push_back(material);
-}
-
-// A quad from four corners (counter-clockwise seen from the side its normal points to).
-void addQuad(TriangleMesh& mesh, const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d,
-             int material) {
-  const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-  mesh.vertices.insert(mesh.vertices.end(), {a, b, c, d});
-  mesh.faces.push_back({base, base + 1, base + 2});
-  mesh.faces.push_back({base, base + 2, base + 3});
-  mesh.material.push_back(material);
-  mesh.material.push_back(material);
-}
-
-// A closed box (4 walls + roof, outward normals) on [x0, x1] x [y0, y1], height h, on z = 0.
-void addBox(TriangleMesh& mesh, double x0, double y0, double x1, double y1, double h,
-            int material) {
-  addQuad(mesh, {x0, y0, 0}, {x0, y0, h}, {x0, y1, h}, {x0, y1, 0}, material);  // west (-x)
-  addQuad(mesh, {x1, y0, 0}, {x1, y1, 0}, {x1, y1, h}, {x1, y0, h}, material);  // east (+x)
-  addQuad(mesh, {x0, y0, 0}, {x1, y0, 0}, {x1, y0, h}, {x0, y0, h}, material);  // south (-y)
-  addQuad(mesh, {x0, y1, 0}, {x0, y1, h}, {x1, y1, h}, {x1, y1, 0}, material);  // north (+y)
-  addQuad(mesh, {x0, y0, h}, {x1, y0, h}, {x1, y1, h}, {x0, y1, h}, material);  // roof
-}
-
-SensorConfig quietSensor(double incidence, double spacing = 1.0) {
-  SensorConfig s;
-  s.incidenceDeg = incidence;
-  s.azimuthSpacingM = s.rangeSpacingM = spacing;
-  s.speckle = false;
-  s.doubleBounce = false;
-  s.materials = {SarMaterial{0.2, 0.0, 0.0, 1.0, 0.0}};  // sigma0 = 0.2 at every angle
-  return s;
-}
-
-double energy(const SarImage& image, const std::vector<float>& layer) {
-  double sum = 0;
-  for (float v : layer) sum += v;
-  return sum * image.grid.azimuthSpacingM * image.grid.rangeSpacingM;
-}
 
 // Mean over the pixels whose whole footprint lies on the plane (away from its edges).
 double interiorMean(const SarImage& image, int margin = 2) {
@@ -189,8 +135,11 @@ TEST(Renderer, BoxBuildingLayoverShadowAndDihedral) {
     EXPECT_NEAR(dbl[footCol], sum, 0.01 * sum) << "row " << r;
   }
   EXPECT_EQ(checked, 50);
-  // Double-bounce energy: ground reflectivity 0.5 x wall specular 1.0 at N.H = 1 x wall area.
-  EXPECT_NEAR(energy(image, image.doubles), 0.5 * 1.0 * scene.h * 60, 0.02 * 0.5 * scene.h * 60);
+  // Double-bounce energy (issue 15): both reciprocal orders (2x), each ground reflectivity 0.5
+  // x wall specular 1.0 at N.H = 1 x the wall's projected area h L sin(theta) (the law's
+  // sqrt(cos_i cos_o) = sin(theta) at a vertical wall; before issue 15: one order, h L).
+  const double dihedral = 2 * 0.5 * 1.0 * scene.h * 60 * st;
+  EXPECT_NEAR(energy(image, image.doubles), dihedral, 0.02 * dihedral);
   // Single bounce holds no double-bounce power: switching double bounce off leaves it alone.
   SensorConfig noDouble = scene.sensor;
   noDouble.doubleBounce = false;
@@ -554,7 +503,7 @@ TEST(Renderer, EmptyMeshGivesAnEmptyOneByOneImage) {
 // azimuth (z = z0 + 0.05 y), its foot and roof following the slope, every vertex's ground
 // given. The single plane (lowest vertex) finds no ground here; the local one must give the
 // flat box's dihedral: at the wall foot's slant range of each azimuth line, with the energy
-// s_g s_w h L.
+// 2 s_g s_w h L sin(theta) (both reciprocal orders, issue 15).
 struct SlopedBoxScene {
   double h = 20, theta = 35 * kDeg, z0 = 12, slope = 0.05;
   TriangleMesh mesh;
@@ -603,8 +552,9 @@ TEST(Renderer, LocalGroundGivesTheDihedralOnSlopedTerrain) {
     EXPECT_GE(near, 0.99 * sum) << "row " << r;
   }
   EXPECT_EQ(checked, 50);
-  // Ground reflectivity 0.5 x wall specular 1.0 at N.H = 1 x wall area h L (the flat test's).
-  const double closedForm = 0.5 * 1.0 * scene.h * 60;
+  // Both orders x ground reflectivity 0.5 x wall specular 1.0 at N.H = 1 x the wall's projected
+  // area h L sin(theta) (the flat test's; issue 15: was one order, h L).
+  const double closedForm = 2 * 0.5 * 1.0 * scene.h * 60 * st;
   EXPECT_NEAR(energy(image, image.doubles), closedForm, 0.02 * closedForm);
   // Without ground_z: today's single plane at the lowest vertex (z0), which no ground face
   // lies in: no double bounce at all, and the same single bounce (up to float rounding: the
