@@ -11,6 +11,7 @@
 #include "lisar/core/atomic_file.hpp"
 #include "lisar/core/error.hpp"
 #include "lisar/core/json_options.hpp"
+#include "lisar/core/output_lock.hpp"
 #include "lisar/pipeline/batch.hpp"
 
 namespace {
@@ -98,6 +99,10 @@ lisar::tools::Action setup(CLI::App& sub) {
       std::printf("%s %s %.1f s\n", r.name.c_str(), r.status.c_str(), r.seconds);
       return 0;
     }
+    // One batch per output folder (its workers, started below, run under this lock).
+    const lisar::OutputLock lock(o->out);
+    if (const auto stale = lisar::removeStaleTemporaries(o->out); stale.files)
+      std::fprintf(stderr, "batch: removed %zu temporary files of killed runs\n", stale.files);
     if (o->mosaicOnly) {
       const BatchPlan plan = readPlan(o->out);
       std::size_t missing = 0;

@@ -5,6 +5,8 @@
 
 #include "command_registry.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/core/interrupt.hpp"
+#include "lisar/core/json_options.hpp"
 #include "lisar/core/progress.hpp"
 
 int main(int argc, char** argv) {
@@ -27,6 +29,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   lisar::Progress::setQuiet(quiet);
+  lisar::installInterruptCleanup();  // SIGINT/SIGTERM: temporaries removed, exit 130/143
   try {
     for (auto& [sub, action] : actions)
       if (sub->parsed()) return action();
@@ -36,8 +39,8 @@ int main(int argc, char** argv) {
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "lisar: out of memory\n");
     return 1;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "lisar: %s\n", e.what());
+  } catch (const std::exception& e) {  // a library's exception: its text without the prefix
+    std::fprintf(stderr, "lisar: %s\n", lisar::jsonErrorText(e).c_str());
     return 1;
   }
   return 1;

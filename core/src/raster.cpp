@@ -13,6 +13,7 @@
 
 #include "lisar/core/atomic_file.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/core/gdal_close.hpp"
 
 namespace lisar {
 
@@ -95,8 +96,12 @@ void writeGeoTiff(const std::filesystem::path& path, const std::vector<const Ras
                                      const_cast<T*>(band.values.data()), band.cols, band.rows,
                                      gdalType<T>(), 0, 0));
   }
-  GDALClose(ds);
-  if (err != CE_None) throw Error(concat(path.string(), ": write failed: ", CPLGetLastErrorMsg()));
+  if (err != CE_None) {
+    const std::string why = CPLGetLastErrorMsg();
+    GDALClose(ds);
+    throw Error(concat(path.string(), ": write failed: ", why));
+  }
+  closeGdalDataset(ds, path);  // GDAL writes the compressed tiles here
   out.commit();
 }
 
@@ -143,9 +148,14 @@ void writeExr(const std::filesystem::path& path, int cols, int rows,
       frame.insert(layer.name, Imf::Slice(Imf::FLOAT, (char*)layer.data, sizeof(float),
                                           sizeof(float) * std::size_t(cols)));
     }
-    Imf::OutputFile file(out.tempPath().c_str(), header);
-    file.setFrameBuffer(frame);
-    file.writePixels(rows);
+    {
+      Imf::OutputFile file(out.tempPath().c_str(), header);
+      file.setFrameBuffer(frame);
+      file.writePixels(rows);
+    }
+    // OutputFile's destructor writes the line offsets and swallows a failure: read them back.
+    if (!Imf::InputFile(out.tempPath().c_str()).isComplete())
+      throw Error("the file is incomplete (disk full?)");
   } catch (const std::exception& e) {
     throw Error(concat(path.string(), ": cannot write EXR: ", e.what()));
   }

@@ -231,13 +231,27 @@ void checkFinite(const std::filesystem::path& path, const PointCloud& c) {
         throw Error(concat(path.string(), ": point ", i, ": ", names[a], " is ", (*axes[a])[i]));
 }
 
+// PCL's reader; a library exception (a bad_alloc or length_error from a count the header check
+// let through) becomes one line naming the file.
+template <class Read>
+int readChecked(const std::filesystem::path& path, Read&& read) {
+  try {
+    return read();
+  } catch (const std::bad_alloc&) {
+    throw Error(concat(path.string(), ": the header's counts need more memory than there is"));
+  } catch (const std::exception& e) {
+    throw Error(concat(path.string(), ": PCL cannot read this file: ", e.what()));
+  }
+}
+
 }  // namespace
 
 PointCloud readPcd(const std::filesystem::path& path) {
   quietPcl();
   pcl::PCLPointCloud2 data;
   pcl::PCDReader reader;
-  if (reader.read(path.string(), data) < 0)
+  checkPcdHeader(path);
+  if (readChecked(path, [&] { return reader.read(path.string(), data); }) < 0)
     throw Error(concat(path.string(), ": PCL cannot read this PCD file (bad header or data)"));
   return fromPcl(path, data, "PCD");
 }
@@ -246,7 +260,8 @@ PointCloud readPly(const std::filesystem::path& path) {
   quietPcl();
   pcl::PCLPointCloud2 data;
   pcl::PLYReader reader;
-  if (reader.read(path.string(), data) < 0)
+  checkPlyHeader(path);
+  if (readChecked(path, [&] { return reader.read(path.string(), data); }) < 0)
     throw Error(concat(path.string(), ": PCL cannot read this PLY file (bad header or data)"));
   return fromPcl(path, data, "PLY");
 }

@@ -12,6 +12,11 @@ namespace lisar::pclio {
 PointCloud readPcd(const std::filesystem::path& path);
 PointCloud readPly(const std::filesystem::path& path);
 
+// Counts of the header checked against the file's size before PCL allocates from them
+// (pcl_header_check.cpp); throw lisar::Error naming the file and the field.
+void checkPcdHeader(const std::filesystem::path& path);
+void checkPlyHeader(const std::filesystem::path& path);
+
 // x y z as float64, intensity (uint16), classification (uint8), red/green/blue (uint8), gps_time
 // and return fields when the cloud has them; binary, written atomically.
 void writePcd(const std::filesystem::path& path, const PointCloud& cloud);

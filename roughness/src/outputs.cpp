@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "lisar/core/atomic_file.hpp"
+#include "lisar/core/gdal_close.hpp"
 #include "lisar/core/error.hpp"
 #include "lisar/core/raster.hpp"
 
@@ -191,7 +192,9 @@ void writeGeoJson(const std::filesystem::path& path, const RoughnessResult& resu
         throw Error(concat(path.string(), ": cannot write feature ", r, ": ",
                            CPLGetLastErrorMsg()));
     }
+    closeGdalDataset(ds.release(), path);  // GeoJSON is written on close: checked
   }
+  checkVectorFile(out.tempPath(), path, static_cast<long long>(result.regions.size()));
   out.commit();
 }
 

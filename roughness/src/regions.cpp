@@ -11,6 +11,7 @@
 #include <mutex>
 
 #include "lisar/core/atomic_file.hpp"
+#include "lisar/core/gdal_close.hpp"
 #include "lisar/core/error.hpp"
 
 namespace lisar::roughness {
@@ -268,8 +269,12 @@ void writePolygonFile(const std::filesystem::path& file, const std::vector<Regio
       if (layer->CreateFeature(f.get()) != OGRERR_NONE)
         throw Error(concat(file.string(), ": cannot write feature: ", CPLGetLastErrorMsg()));
     }
+    closeGdalDataset(ds.release(), file);  // the single-file formats are written on close
   }
-  if (out) out->commit();
+  if (out) {
+    checkVectorFile(out->tempPath(), file, static_cast<long long>(regions.size()));
+    out->commit();
+  }
 }
 
 bool polygonContains(const Polygon& polygon, double x, double y) {

@@ -2,6 +2,7 @@
 #include <limits>
 
 #include "lisar/simulate/psf.hpp"
+#include "lisar/simulate/render_limits.hpp"
 #include "lisar/simulate/renderer.hpp"
 #include "lisar/simulate/speckle.hpp"
 
@@ -51,6 +52,7 @@ void SarImage::allocate(const SarGrid& g) {
 SarImage simulate(const TriangleMesh& mesh, const SensorConfig& sensor, SarRenderer& renderer,
                   RenderStats* stats) {
   RenderStats local;
+  checkRenderCost(mesh, sensor);  // before anything is allocated or rendered
   SarImage image = renderer.render(mesh, sensor, &local);
   const auto t0 = std::chrono::steady_clock::now();
   if (sensor.psf) {

@@ -9,6 +9,8 @@
 
 #include "../parallel_rows.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/core/memory.hpp"
+#include "lisar/lidar/extent.hpp"
 
 namespace lisar {
 
@@ -42,8 +44,17 @@ struct DtmGrid {
   bool operator==(const DtmGrid&) const = default;
 };
 
+// Bytes per cell while a DTM is built: sums, lowest values and counts (28), the adaptive rule's
+// moments and cover counts (80), its box sums and the output raster (about 20 more).
+double dtmBytesPerCell(const DtmOptions& options) {
+  return options.cellValue == DtmCellValue::Adaptive ? 128.0 : 40.0;
+}
+
 DtmGrid gridFor(double minX, double minY, double maxX, double maxY, double cell,
                 const DtmOptions& options) {
+  if (!(std::isfinite(minX) && std::isfinite(minY) && std::isfinite(maxX) && std::isfinite(maxY) &&
+        minX <= maxX && minY <= maxY))
+    throw Error(concat("dtm: no extent (bounds ", minX, ", ", minY, " .. ", maxX, ", ", maxY, ")"));
   DtmGrid g;
   g.cell = cell;
   g.originX = std::floor(minX / cell) * cell;
@@ -55,6 +66,13 @@ DtmGrid gridFor(double minX, double minY, double maxX, double maxY, double cell,
                        " m is too large; use a coarser --resolution"));
   g.cols = int(colsD), g.rows = int(rowsD);
   return g;
+}
+
+void requireDtmMemory(const DtmGrid& g, const DtmOptions& options) {
+  requireMemory(double(g.cols) * g.rows * dtmBytesPerCell(options),
+                concat("dtm: a raster of ", g.cols, " x ", g.rows, " cells at ", options.resolution,
+                       " m"),
+                "use a coarser resolution (--resolution, dtm.resolution) or tile the input");
 }
 
 // Per-cell sum, lowest and count of the ground points, chunk by chunk; for the adaptive cell
@@ -76,13 +94,13 @@ class DtmAccumulator {
     if (value_ == DtmCellValue::Adaptive) cover_.assign(sum_.size(), CoverCell{});
   }
 
-  // ground(i): whether point i is ground. Points outside the grid are clamped onto its edge
-  // (they cannot be, when the grid comes from the points' bounds).
+  // ground(i): whether point i is ground. Points outside the grid (outliers of the robust
+  // extent, extent.hpp) are left out; those on its edge within rounding are clamped onto it.
   template <class Ground>
   void add(const PointCloud& c, Ground&& ground) {
     const bool adaptive = value_ == DtmCellValue::Adaptive;
     for (std::size_t i = 0; i < c.size(); ++i) {
-      if (!finitePoint(c, i)) continue;
+      if (!finitePoint(c, i) || !inGrid(c, i)) continue;
       const bool isGround = ground(i);
       if (!isGround) {
         if (lastOrOnly(c, i) && !noise(c, i)) {
@@ -92,6 +110,7 @@ class DtmAccumulator {
         }
         continue;
       }
+      ++added_;
       const double fx = (c.x[i] - g_.originX) / g_.cell, fy = (g_.top - c.y[i]) / g_.cell;
       const int col = std::clamp(int(fx), 0, g_.cols - 1);
       const int row = std::clamp(int(fy), 0, g_.rows - 1);
@@ -111,6 +130,8 @@ class DtmAccumulator {
       }
     }
   }
+
+  std::size_t added() const { return added_; }  // ground points inside the grid
 
   RasterF finish(const DtmOptions& options, const Crs& crs, std::size_t groundPoints,
                  DtmStats* stats) const {
@@ -171,6 +192,10 @@ class DtmAccumulator {
   }
   static bool noise(const PointCloud& c, std::size_t i) {
     return c.hasClassification() && (c.classification[i] == 7 || c.classification[i] == 18);
+  }
+  bool inGrid(const PointCloud& c, std::size_t i) const {
+    const double fx = (c.x[i] - g_.originX) / g_.cell, fy = (g_.top - c.y[i]) / g_.cell;
+    return fx > -1e-6 && fx < g_.cols + 1e-6 && fy > -1e-6 && fy < g_.rows + 1e-6;
   }
   std::size_t cellOf(const PointCloud& c, std::size_t i) const {
     const int col = std::clamp(int((c.x[i] - g_.originX) / g_.cell), 0, g_.cols - 1);
@@ -294,6 +319,7 @@ class DtmAccumulator {
   std::vector<double> sum_, low_;
   std::vector<double> lowOther_;  // lowest last/only return that is not ground (nor noise)
   std::vector<std::uint32_t> count_;
+  std::size_t added_ = 0;  // ground points inside the grid
   // Adaptive only: per cell the moments of its ground points and the counts of its cover
   // candidates (last/only returns) and of those not ground.
   struct CoverCell {
@@ -337,21 +363,19 @@ RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
     if (isGround) return (*isGround)[i] != 0;
     return cloud.hasClassification() && groundClass[cloud.classification[i]];
   };
-  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
+  const RobustExtent extent = robustXyExtent(cloud);
   std::size_t groundPoints = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!finitePoint(cloud, i)) continue;
-    minX = std::min(minX, cloud.x[i]);
-    maxX = std::max(maxX, cloud.x[i]);
-    minY = std::min(minY, cloud.y[i]);
-    maxY = std::max(maxY, cloud.y[i]);
-    groundPoints += ground(i);
-  }
+  for (std::size_t i = 0; i < n; ++i)
+    groundPoints += finitePoint(cloud, i) && extent.accepts(cloud.x[i], cloud.y[i]) && ground(i);
   if (groundPoints == 0) noGround(options);
   const double cell = options.resolution / cloud.crs.horizontalToMetre();
-  DtmAccumulator acc(gridFor(minX, minY, maxX, maxY, cell, options), options.cellValue);
+  const DtmGrid grid = gridFor(extent.minX, extent.minY, extent.maxX, extent.maxY, cell, options);
+  requireDtmMemory(grid, options);
+  DtmAccumulator acc(grid, options.cellValue);
   acc.add(cloud, ground);
-  return acc.finish(options, cloud.crs, groundPoints, stats);
+  RasterF dtm = acc.finish(options, cloud.crs, acc.added(), stats);
+  if (stats) stats->outliers = extent.outliers, stats->noiseOutside = extent.noise;
+  return dtm;
 }
 
 RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& options,
@@ -363,8 +387,7 @@ RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& opt
   double cell = 0;
   std::optional<DtmGrid> guess;
   std::optional<DtmAccumulator> acc;
-  double minX = INFINITY, minY = INFINITY, maxX = -INFINITY, maxY = -INFINITY;
-  std::size_t groundPoints = 0;
+  std::optional<RobustExtentBuilder> extent;
   const std::array<bool, 256> groundClass = groundClassTable(options);
   auto isClass2 = [&groundClass](const PointCloud& c) {
     return [&c, &groundClass](std::size_t i) {
@@ -374,38 +397,47 @@ RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& opt
   readLasChunked(
       path, chunkPoints,
       [&](const PointCloud& chunk) {
-        if (!acc) {
+        if (!extent) {
           crs = chunk.crs;
           cell = options.resolution / crs.horizontalToMetre();
-          // The header's bounds as the guess (checked against the true bounds at the end).
+          extent.emplace(header.pointCount, 100.0 / crs.horizontalToMetre());
+          // The header's bounds as a guess, for one pass (checked against the robust extent at
+          // the end): only finite ones whose grid is no larger than the points justify, so a
+          // lying header never decides an allocation.
           try {
-            guess =
+            const DtmGrid g =
                 gridFor(header.min[0], header.min[1], header.max[0], header.max[1], cell, options);
+            if (double(g.cols) * g.rows <= 16.0 * double(header.pointCount) + 1e6) guess = g;
           } catch (const Error&) {
-            guess = DtmGrid{0, 1, cell, 1, 1};  // a bogus header: the second pass decides
           }
-          acc.emplace(*guess, value);
+          if (guess) {
+            requireDtmMemory(*guess, options);
+            acc.emplace(*guess, value);
+          }
         }
-        for (std::size_t i = 0; i < chunk.size(); ++i) {
-          if (!finitePoint(chunk, i)) continue;
-          minX = std::min(minX, chunk.x[i]);
-          maxX = std::max(maxX, chunk.x[i]);
-          minY = std::min(minY, chunk.y[i]);
-          maxY = std::max(maxY, chunk.y[i]);
-          groundPoints += chunk.hasClassification() && groundClass[chunk.classification[i]];
-        }
-        acc->add(chunk, isClass2(chunk));
+        extent->add(chunk);
+        if (acc) acc->add(chunk, isClass2(chunk));
       },
       read, &header);
-  if (groundPoints == 0) noGround(options);
-  const DtmGrid truth = gridFor(minX, minY, maxX, maxY, cell, options);
-  if (!(truth == *guess)) {
-    acc.emplace(truth, value);
+  if (!extent) noGround(options);
+  extent->window();
+  if (extent->needsBoundsPass())
+    readLasChunked(
+        path, chunkPoints, [&](const PointCloud& chunk) { extent->addBounds(chunk); }, read);
+  const RobustExtent& e = extent->extent();
+  if (!(e.minX <= e.maxX && e.minY <= e.maxY)) noGround(options);
+  const DtmGrid truth = gridFor(e.minX, e.minY, e.maxX, e.maxY, cell, options);
+  if (!guess || !(truth == *guess)) {
+    requireDtmMemory(truth, options);
+    acc.emplace(truth, value);  // emplace frees the guess's memory first
     readLasChunked(
         path, chunkPoints, [&](const PointCloud& chunk) { acc->add(chunk, isClass2(chunk)); },
         read);
   }
-  return acc->finish(options, crs, groundPoints, stats);
+  if (acc->added() == 0) noGround(options);
+  RasterF dtm = acc->finish(options, crs, acc->added(), stats);
+  if (stats) stats->outliers = e.outliers, stats->noiseOutside = e.noise;
+  return dtm;
 }
 
 void writeDtm(const std::filesystem::path& path, const RasterF& dtm,

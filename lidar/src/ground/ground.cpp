@@ -2,6 +2,7 @@
 #include <algorithm>
 
 #include "lisar/core/error.hpp"
+#include "lisar/lidar/extent.hpp"
 #include "lisar/lidar/ground.hpp"
 
 namespace lisar {
@@ -41,7 +42,11 @@ std::vector<std::uint8_t> groundCandidates(const PointCloud& cloud, bool allRetu
 GroundResult classifyGround(const PointCloud& cloud, const GroundOptions& options) {
   if (cloud.empty()) throw Error("ground: the cloud has no points");
   GroundResult result;
-  const std::vector<std::uint8_t> candidates = groundCandidates(cloud, options.allReturns);
+  std::vector<std::uint8_t> candidates = groundCandidates(cloud, options.allReturns);
+  // Far outliers are no ground: they would stretch the filter's raster (extent.hpp).
+  const RobustExtent extent = robustXyExtent(cloud);
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (candidates[i] && !extent.accepts(cloud.x[i], cloud.y[i])) candidates[i] = 0;
   result.candidates = std::size_t(std::count(candidates.begin(), candidates.end(), 1));
   std::size_t classGround = 0;
   if (cloud.hasClassification())

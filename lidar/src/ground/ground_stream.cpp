@@ -1,6 +1,7 @@
 // Streaming ground classification of a LAS file (see classifyGroundLasFile in ground.hpp): the
 // same decisions as classifyGround, taken on counts gathered in pass 1.
 #include <algorithm>
+#include <cmath>
 #include <optional>
 
 #include "lisar/core/error.hpp"
@@ -36,7 +37,18 @@ GroundFileResult classifyGroundLasFile(const std::filesystem::path& in,
         if (!raster) {
           raster.emplace(options.smrf, chunk.crs.horizontalToMetre(),
                          chunk.crs.verticalToMetre());
-          raster->expect(header.min[0], header.min[1], header.max[0], header.max[1]);
+          // The header's bounds only pre-size the raster when the points justify its cells
+          // (a lying header must not decide an allocation; the points grow it anyway).
+          const double cell = options.smrf.cell / chunk.crs.horizontalToMetre();
+          const double cells = (header.max[0] - header.min[0]) / cell *
+                               ((header.max[1] - header.min[1]) / cell);
+          bool holdsChunk = true;  // and when they hold the first chunk's points
+          for (std::size_t i = 0; i < chunk.size() && holdsChunk; ++i)
+            holdsChunk = !(std::isfinite(chunk.x[i]) && std::isfinite(chunk.y[i])) ||
+                         (chunk.x[i] >= header.min[0] && chunk.x[i] <= header.max[0] &&
+                          chunk.y[i] >= header.min[1] && chunk.y[i] <= header.max[1]);
+          if (holdsChunk && cells <= 16.0 * double(header.pointCount) + 1e6)
+            raster->expect(header.min[0], header.min[1], header.max[0], header.max[1]);
         }
         raster->addMinimum(chunk, candidates);
       },

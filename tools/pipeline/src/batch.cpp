@@ -25,6 +25,7 @@
 #include <thread>
 
 #include "lisar/core/atomic_file.hpp"
+#include "lisar/core/gdal_close.hpp"
 #include "lisar/core/error.hpp"
 #include "lisar/core/json_options.hpp"
 #include "lisar/core/progress.hpp"
@@ -625,7 +626,8 @@ std::vector<fs::path> mosaicTiles(const BatchPlan& plan) {
     for (const auto& s : sources) names.push_back(s.c_str());
     // VRT first (to a temporary name in the same folder, so relative source paths hold).
     const fs::path vrt = dir / (std::string(p.name) + ".vrt");
-    const fs::path vrtTmp = dir / (std::string(p.name) + ".tmp.vrt");
+    AtomicOutput vrtOut(vrt);  // temporary names unique per process (two batches, one folder)
+    const fs::path& vrtTmp = vrtOut.tempPath();
     const char* vrtArgs[] = {"-resolution", "highest", nullptr};
     GDALBuildVRTOptions* vo = GDALBuildVRTOptionsNew(const_cast<char**>(vrtArgs), nullptr);
     int usageError = 0;
@@ -633,12 +635,13 @@ std::vector<fs::path> mosaicTiles(const BatchPlan& plan) {
         GDALBuildVRT(vrtTmp.c_str(), int(names.size()), nullptr, names.data(), vo, &usageError);
     GDALBuildVRTOptionsFree(vo);
     if (!v) throw Error(concat(vrt.string(), ": GDALBuildVRT failed: ", CPLGetLastErrorMsg()));
-    GDALClose(v);
-    fs::rename(vrtTmp, vrt);
+    closeGdalDataset(v, vrt);
+    vrtOut.commit();
     written.push_back(vrt);
     // Merged GeoTIFF from the VRT.
     const fs::path tif = dir / (std::string(p.name) + ".tif");
-    const fs::path tifTmp = dir / (std::string(p.name) + ".tmp.tif");
+    AtomicOutput tifOut(tif);
+    const fs::path& tifTmp = tifOut.tempPath();
     GDALDatasetH src = GDALOpen(vrt.c_str(), GA_ReadOnly);
     if (!src) throw Error(concat(vrt.string(), ": cannot open the VRT"));
     const char* tArgs[] = {
@@ -648,13 +651,9 @@ std::vector<fs::path> mosaicTiles(const BatchPlan& plan) {
     GDALDatasetH merged = GDALTranslate(tifTmp.c_str(), src, to, &usageError);
     GDALTranslateOptionsFree(to);
     GDALClose(src);
-    if (!merged) {
-      std::error_code ec;
-      fs::remove(tifTmp, ec);
-      throw Error(concat(tif.string(), ": GDALTranslate failed: ", CPLGetLastErrorMsg()));
-    }
-    GDALClose(merged);
-    fs::rename(tifTmp, tif);
+    if (!merged) throw Error(concat(tif.string(), ": GDALTranslate failed: ", CPLGetLastErrorMsg()));
+    closeGdalDataset(merged, tif);
+    tifOut.commit();
     written.push_back(tif);
   }
   std::string note;

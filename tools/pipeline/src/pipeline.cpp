@@ -10,7 +10,9 @@
 #include "lisar/core/atomic_file.hpp"
 #include "lisar/core/crs.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/core/memory.hpp"
 #include "lisar/core/json_options.hpp"
+#include "lisar/core/output_lock.hpp"
 #include "lisar/core/progress.hpp"
 #include "lisar/core/raster.hpp"
 #include "lisar/lidar/dsm.hpp"
@@ -23,6 +25,7 @@
 #include "lisar/mesh/ply_io.hpp"
 #include "lisar/mesh/raster_mesh.hpp"
 #include "lisar/pipeline/acquisition.hpp"
+#include "lisar/pipeline/scene_check.hpp"
 #include "lisar/roughness/bands.hpp"
 #include "lisar/roughness/estimate.hpp"
 #include "lisar/roughness/outputs.hpp"
@@ -451,6 +454,10 @@ void mergeStrict(json& base, const json& user, const std::string& path) {
     } else if (slot.is_object() && where != "sensor") {
       mergeStrict(slot, value, where);
     } else if (slot.is_object()) {
+      if (!value.is_object())
+        throw Error(concat("key '", where, "': expected a JSON object, got ", value.type_name()));
+      // A wavelength of the user's replaces the default band (the two exclude each other).
+      if (value.contains("wavelength_m") && !value.contains("band")) slot.erase("band");
       for (const auto& [k, v] : value.items()) slot[k] = v;
     } else {
       const bool numeric = slot.is_number() && value.is_number();
@@ -486,7 +493,7 @@ class Stage {
 
 template <class T>
 T opt(const json& object, const char* key) {
-  return object.at(key).get<T>();
+  return detail::strictJsonValue<T>(object.at(key), key);  // no silent wrap (validateScene)
 }
 
 PointCloud readCloud(const fs::path& path) { return readPointCloud(path); }
@@ -895,6 +902,7 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   Context c;
   c.scene = defaultScene();
   mergeStrict(c.scene, userScene, "");
+  validateScene(c.scene);  // every value by type and range, before any work
   for (const std::string& line : applyQualityPreset(c.scene, userScene))
     std::fprintf(stderr, "lisar run: quality %s: %s\n",
                  c.scene["quality"].is_string() ? c.scene["quality"].get<std::string>().c_str()
@@ -915,6 +923,10 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   c.acquisition = parseAcquisition(c.scene["acquisition"], c.scene["sensor"]);
   parseSensor(c.scene["sensor"], "sensor");  // fail fast: a bad sensor stops before any stage
   ensureDirectory(c.out / ".lisar");  // only once the scene is known to be valid
+  const OutputLock lock(c.out);       // one writer per output folder
+  if (const StaleTemporaries stale = removeStaleTemporaries(c.out); stale.files)
+    std::fprintf(stderr, "lisar run: removed %zu temporary files (%s) of killed runs\n",
+                 stale.files, formatBytes(double(stale.bytes)).c_str());
   c.band = roughnessBandFor(c.scene["sensor"]);
 
   std::vector<std::unique_ptr<Stage>> stages;
@@ -945,10 +957,17 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
       summary.status = "up to date";
     } else {
       std::fprintf(stderr, "lisar run: %s: %s\n", stage.name(), stage.description());
+      // A stage that fails part-way must not be taken for done by the next run.
+      std::error_code removeError;
+      fs::remove(c.out / ".lisar" / (std::string(stage.name()) + ".json"), removeError);
       try {
         summary.note = stage.run(c);
       } catch (const Error& e) {
         throw Error(concat("stage ", stage.name(), ": ", e.what()));
+      } catch (const std::bad_alloc&) {
+        throw Error(concat("stage ", stage.name(), ": out of memory"));
+      } catch (const std::exception& e) {  // a library's exception, never shown raw
+        throw Error(concat("stage ", stage.name(), ": ", jsonErrorText(e)));
       }
       summary.status = "ran";
       writeFileAtomic(c.out / ".lisar" / (std::string(stage.name()) + ".json"),

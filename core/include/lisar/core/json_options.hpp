@@ -15,8 +15,15 @@ template <class T>
 bool readOptional(const nlohmann::json& object, const char* key, T& value,
                   const std::string& context);
 
-// Parses a JSON file; syntax errors name the file and byte position.
+// Parses a JSON file; syntax errors name the file and byte position. Duplicate keys in one
+// object are errors naming the key path (nlohmann would keep the last silently), and a number
+// beyond double (1e309) is an error, never a raw library message.
 nlohmann::json readJsonFile(const std::string& path);
+// The same for text; `context` (a file name) starts every error message.
+nlohmann::json parseJsonStrict(const std::string& text, const std::string& context);
+
+// A library exception's message without nlohmann's "[json.exception.type_error.302] " prefix.
+std::string jsonErrorText(const std::exception& e);
 
 }  // namespace lisar
 

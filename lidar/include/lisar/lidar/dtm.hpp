@@ -3,7 +3,8 @@
 //
 // Grid: north-up, cell size `resolution` metres (converted to the cloud's horizontal units with
 // Crs::horizontalToMetre(); autzen's feet give a 3.2808-foot cell for 1 m), aligned to multiples
-// of the cell size, covering the bounding box of ALL points (so every point can be normalized).
+// of the cell size, covering the robust extent of the points (lisar/lidar/extent.hpp: noise
+// classes 7 and 18 and far outliers do not stretch it; every other point can be normalized).
 // Cell value: ADAPTIVE (default, below), the MEAN z of the ground points in the cell (averages
 // the LiDAR noise) or the LOWEST.
 //
@@ -78,6 +79,8 @@ struct DtmStats {
   std::size_t cellsNodata = 0;
   std::size_t cellsLowest = 0;  // adaptive: cells that took the lowest point (rough cover)
   std::size_t cellsClamped = 0;  // filled cells lowered to a return (clampFilled)
+  std::size_t outliers = 0;      // far points left out of the grid (robust extent, extent.hpp)
+  std::size_t noiseOutside = 0;  // noise points (classes 7, 18), which never stretch the grid
   std::string verticalUnits;  // the cloud's z unit ("metre", "foot", ...)
 };
 
@@ -88,8 +91,8 @@ RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
 
 // Streaming: the same raster as buildDtm(readPointCloud(path), options) (ground by class),
 // from a LAS file read in chunks of `chunkPoints` (memory: the raster and one chunk). One pass
-// when the header's bounds give the grid of the points' true bounds (lisar's files always),
-// a second pass otherwise.
+// when the header's bounds give the grid of the points' robust extent and are no larger than the
+// points justify (lisar's files always); more passes otherwise: a header never sizes a grid.
 RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& options,
                         const ReadOptions& read = {}, DtmStats* stats = nullptr,
                         std::size_t chunkPoints = std::size_t(1) << 20);
