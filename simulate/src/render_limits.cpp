@@ -55,27 +55,29 @@ double largestIncidenceWithinLimit(const TriangleMesh& mesh, const SensorConfig&
   SensorConfig probe = sensor;
   auto fits = [&](double deg) {
     probe.incidenceDeg = deg;
-    return estimateRenderCost(mesh, probe).samples() <= kMaxViewSamples;
+    const RenderCost cost = estimateRenderCost(mesh, probe);
+    return cost.samples() <= cost.sampleLimit();
   };
-  // The count falls from grazing towards 45 deg; search in (45, 89.99] in 0.01 deg steps.
+  // The count falls from grazing towards 45 deg; search (45, 89.999] in 0.001 deg steps.
   if (!fits(45.0)) return 0;
-  long lo = 4500, hi = 8999;  // hundredths of a degree; fits(lo) holds
-  if (fits(hi / 100.0)) return hi / 100.0;
+  long lo = 45000, hi = 89999;  // thousandths of a degree; fits(lo) holds
+  if (fits(hi / 1000.0)) return hi / 1000.0;
   while (hi - lo > 1) {
     const long mid = (lo + hi) / 2;
-    (fits(mid / 100.0) ? lo : hi) = mid;
+    (fits(mid / 1000.0) ? lo : hi) = mid;
   }
-  return lo / 100.0;
+  return lo / 1000.0;
 }
 
 void checkRenderCost(const TriangleMesh& mesh, const SensorConfig& sensor) {
   const RenderCost cost = estimateRenderCost(mesh, sensor);
-  if (!(cost.samples() <= kMaxViewSamples)) {
+  if (!(cost.samples() <= cost.sampleLimit())) {
     const double largest = largestIncidenceWithinLimit(mesh, sensor);
     throw Error(concat(
         "simulate: at incidence ", sensor.incidenceDeg, " deg the sensor view needs ",
         cost.viewCols, " x ", cost.viewRows, " = ", cost.samples(),
-        " samples, more than the limit of ", kMaxViewSamples,
+        " samples, more than the limit of ", cost.sampleLimit(), " (", kMaxSamplesPerPixel,
+        " per pixel or ", kMinSampleBudget, " in all)",
         " (the elevation sampling grows with tan(incidence) near grazing); ",
         largest > 0 ? concat("the largest incidence that fits this scene is ", largest, " deg; ")
                     : std::string(),

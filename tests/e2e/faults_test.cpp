@@ -198,7 +198,7 @@ void expectFailedOverwriteKeepsPrevious(SmallDisk& disk, const std::string& name
   r = run(second + " -o " + target.string());
   EXPECT_NE(r.exitCode, 0) << name << ": a write to a full disk passed\n" << r.err;
   EXPECT_NE(r.err.find(target.string()), std::string::npos) << r.err;
-  EXPECT_EQ(slurp(target), good) << name << ": the previous file was destroyed";
+  EXPECT_TRUE(slurp(target) == good) << name << ": the previous file was destroyed";
   EXPECT_EQ(debris(disk.path()), std::vector<std::string>{}) << name;
   fs::remove(target);
   fs::remove(disk.path() / "filler");
@@ -254,21 +254,26 @@ TEST(Faults, Case1FullDiskRunNeverStampsAFailedStage) {
   LISAR_REQUIRE_SMALL_DISK(disk);
   test::TempDir dir;
   const fs::path out = disk.path() / "run";
-  // The input on the normal disk, 10000 points (340 KB as ground.las): the chain gets past its
-  // first stages and fails at a later one.
-  writeLas(dir / "in.las", flatGround(513000, 5403000, 100));
-  writeText(dir / "scene.json",
-            json{{"output", out.string()},
-                 {"input", (dir / "in.las").string()},
-                 {"sensor", {{"azimuth_spacing_m", 1.0}, {"range_spacing_m", 1.0}}}}
-                .dump());
-  const auto r = run("run " + (dir / "scene.json").string());
-  ASSERT_NE(r.exitCode, 0) << "the chain fitted on 600 KB?\n" << r.out;
-  const auto at = r.err.find("stage ");
-  ASSERT_NE(at, std::string::npos) << r.err;
-  std::string failed = r.err.substr(at + 6);
-  failed = failed.substr(0, failed.find(':'));
-  EXPECT_FALSE(fs::exists(out / ".lisar" / (failed + ".json"))) << failed << " stamped";
+  // The input on the normal disk (3600 points): the whole chain fits on the 600 KB disk once.
+  writeLas(dir / "in.las", flatGround(513000, 5403000, 60));
+  json scene = {{"output", out.string()},
+                {"input", (dir / "in.las").string()},
+                {"sensor", {{"azimuth_spacing_m", 1.0}, {"range_spacing_m", 1.0}}}};
+  writeText(dir / "scene.json", scene.dump());
+  auto r = run("run " + (dir / "scene.json").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const std::string goodDtm = slurp(out / "dtm.tif");
+  // Then a finer DTM with 24 KB left: the dtm stage cannot write it.
+  scene["dtm"] = {{"resolution", 0.25}};
+  writeText(dir / "scene.json", scene.dump());
+  disk.leaveFree(24 * 1024);
+  r = run("run " + (dir / "scene.json").string());
+  EXPECT_NE(r.exitCode, 0) << r.out;
+  EXPECT_NE(r.err.find("stage dtm: " + (out / "dtm.tif").string() + ": write failed"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out / ".lisar" / "dtm.json")) << "the failed dtm stage is stamped";
+  EXPECT_TRUE(slurp(out / "dtm.tif") == goodDtm) << "the previous dtm.tif was destroyed";
   EXPECT_EQ(debris(out), std::vector<std::string>{});
   for (const auto& e : fs::directory_iterator(out / ".lisar"))  // every stamp whole
     EXPECT_NO_THROW(json::parse(slurp(e.path()))) << e.path();
