@@ -7,6 +7,9 @@ foreach(source ${fuzz_sources})
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(${name} PRIVATE lisar::lidar lisar::core)
 endforeach()
+# The scene/sensor JSON target validates through the pipeline; the PLY target reads meshes too.
+target_link_libraries(fuzz_scene_json PRIVATE lisar::pipeline lisar::simulate)
+target_link_libraries(fuzz_pcl_readers PRIVATE lisar::mesh)
 # Instrument the lidar library too (not only the fuzz entry points), so libFuzzer sees the LAS
 # reader's coverage; consumers get the matching runtime through the INTERFACE link options.
 # In a fuzz build tree, build the fuzz_* targets (configure with -DLISAR_BUILD_BENCH=OFF).

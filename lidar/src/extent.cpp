@@ -8,8 +8,11 @@ namespace lisar {
 namespace {
 constexpr std::uint64_t kSample = std::uint64_t(1) << 21;
 
+// The q-quantile, rounded outwards (down below the median, up above it): a cloud of at most
+// 1001 points has its extremes as the 0.1 % and 99.9 % quantiles.
 double quantile(std::vector<double>& v, double q) {
-  const std::size_t k = static_cast<std::size_t>(q * double(v.size() - 1));
+  const double at = q * double(v.size() - 1);
+  const std::size_t k = static_cast<std::size_t>(q < 0.5 ? std::floor(at) : std::ceil(at));
   std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
   return v[k];
 }

@@ -6,7 +6,7 @@
 // Rule: from every point not noise (a deterministic subsample of every k-th point beyond 2^21),
 // the 0.1 % and 99.9 % quantiles lo and hi of x and of y; a point is kept when it lies within
 // max(0.5 (hi - lo), pad) of [lo, hi] on both axes (pad: 100 m in the cloud's units). The extent is
-// the bounding box of the kept points. Clouds under 1000 points keep every point that is not
+// the bounding box of the kept points. Clouds of at most 1001 points keep every point that is not
 // noise (the quantiles are the extremes). The header's bounds take no part.
 #include <cstddef>
 #include <cstdint>
