@@ -26,10 +26,20 @@ std::uint64_t parseBytes(const std::string& text) {
   if (end == text.c_str() || !(v >= 0)) return kUnlimited;
   double scale = 1;
   switch (*end) {
-    case 'k': case 'K': scale = 1024.0; break;
-    case 'm': case 'M': scale = 1024.0 * 1024; break;
-    case 'g': case 'G': scale = 1024.0 * 1024 * 1024; break;
-    default: break;
+    case 'k':
+    case 'K':
+      scale = 1024.0;
+      break;
+    case 'm':
+    case 'M':
+      scale = 1024.0 * 1024;
+      break;
+    case 'g':
+    case 'G':
+      scale = 1024.0 * 1024 * 1024;
+      break;
+    default:
+      break;
   }
   return static_cast<std::uint64_t>(std::min(v * scale, 1.8e19));
 }

@@ -27,8 +27,8 @@ OutputLock::OutputLock(const std::filesystem::path& dir) {
     ::close(fd_);
     fd_ = -1;
     if (err == EWOULDBLOCK) {
-      const std::string holder = n > 0 ? concat(" (pid ", std::strtol(text, nullptr, 10), ")")
-                                       : std::string();
+      const std::string holder =
+          n > 0 ? concat(" (pid ", std::strtol(text, nullptr, 10), ")") : std::string();
       throw Error(concat(dir.string(), ": another lisar", holder,
                          " is writing this output folder; wait for it to finish or use another "
                          "output folder"));

@@ -5,9 +5,9 @@
 #include <limits>
 
 #include "lisar/core/error.hpp"
+#include "lisar/core/memory.hpp"
 #include "lisar/lidar/dtm.hpp"
 #include "lisar/lidar/extent.hpp"
-#include "lisar/core/memory.hpp"
 
 namespace lisar {
 

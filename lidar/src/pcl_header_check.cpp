@@ -55,9 +55,12 @@ void checkPcdHeader(const std::filesystem::path& path) {
                            "' is not a non-negative integer"));
       return v;
     };
-    if (key == "WIDTH") width = count("WIDTH");
-    else if (key == "HEIGHT") height = count("HEIGHT");
-    else if (key == "POINTS") points = count("POINTS");
+    if (key == "WIDTH")
+      width = count("WIDTH");
+    else if (key == "HEIGHT")
+      height = count("HEIGHT");
+    else if (key == "POINTS")
+      points = count("POINTS");
     else if (key == "SIZE" || key == "COUNT") {
       // Bytes per point: the sum of SIZE x COUNT (COUNT defaults to 1).
       std::vector<long long> v;
@@ -79,7 +82,7 @@ void checkPcdHeader(const std::filesystem::path& path) {
   const long long n = points >= 0 ? points : (width >= 0 && height >= 0 ? width * height : 0);
   // ASCII: at least two bytes per point ("0\n"); binary: SIZE bytes per point (compressed data
   // can be smaller than that, by at most its compression ratio: PCL's LZF; allow 1000x).
-  const double need = data == "ascii" ? 2.0 * double(n)
+  const double need = data == "ascii"    ? 2.0 * double(n)
                       : data == "binary" ? double(n) * double(pointBytes)
                                          : double(n) * double(pointBytes) / 1000.0;
   if (need > double(size))

@@ -13,8 +13,8 @@
 #include <nlohmann/json.hpp>
 
 #include "lisar/core/atomic_file.hpp"
-#include "lisar/core/gdal_close.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/core/gdal_close.hpp"
 #include "lisar/core/raster.hpp"
 
 namespace lisar::roughness {

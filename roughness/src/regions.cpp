@@ -11,8 +11,8 @@
 #include <mutex>
 
 #include "lisar/core/atomic_file.hpp"
-#include "lisar/core/gdal_close.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/core/gdal_close.hpp"
 
 namespace lisar::roughness {
 

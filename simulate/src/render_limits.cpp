@@ -81,9 +81,11 @@ void checkRenderCost(const TriangleMesh& mesh, const SensorConfig& sensor) {
         " (the elevation sampling grows with tan(incidence) near grazing); ",
         largest > 0 ? concat("the largest incidence that fits this scene is ", largest, " deg; ")
                     : std::string(),
-        "or coarsen azimuth_spacing_m / range_spacing_m or lower oversampling (", sensor.oversampling,
-        ")"));
+        "or coarsen azimuth_spacing_m / range_spacing_m or lower oversampling (",
+        sensor.oversampling, ")"));
   }
+  // Beyond the renderer's own cell limit (2^28 cells) its message says what to change.
+  if (cost.gridRows * cost.gridCols > double(1 << 28)) return;
   requireMemory(cost.bytes(),
                 concat("simulate: an image of ", cost.gridRows, " x ", cost.gridCols, " pixels"),
                 "coarsen azimuth_spacing_m / range_spacing_m or give a smaller grid (rows, cols)");

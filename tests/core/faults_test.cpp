@@ -45,9 +45,9 @@ TEST(StrictJson, NoSilentWrapOrTruncation) {
   EXPECT_EQ(errorOf([&] { readOptional(j, "big", big, "f"); }),
             "f: key 'big': must be <= 2147483647 (got 5000000000)");
   EXPECT_EQ(errorOf([&] { readOptional(j, "flag", flag, "f"); }),
-            "f: key 'flag': expected true or false (got 1)");
+            "f: key 'flag': wrong type (number)");
   EXPECT_EQ(errorOf([&] { readOptional(j, "name", name, "f"); }),
-            "f: key 'name': expected a string (got 3)");
+            "f: key 'name': wrong type (number)");
   std::uint8_t small = 0;
   double real = 0;
   EXPECT_TRUE(readOptional(j, "ok", small, "f"));

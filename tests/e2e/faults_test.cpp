@@ -121,9 +121,9 @@ class SmallDisk {
   std::string why_;
 };
 
-#define LISAR_REQUIRE_SMALL_DISK(disk)                                                   \
-  SmallDisk disk;                                                                        \
-  if (!disk.mounted())                                                                   \
+#define LISAR_REQUIRE_SMALL_DISK(disk) \
+  SmallDisk disk;                      \
+  if (!disk.mounted())                 \
   GTEST_SKIP() << "cannot mount a tmpfs (" << disk.why() << "): the full-disk test needs root"
 
 // The shared inputs: a small synthetic city and its ground, DTM, normalized cloud and mesh.
@@ -142,12 +142,10 @@ const Inputs& inputs() {
     i->mesh = d / "city.ply";
     i->sensor = d / "sensor.json";
     // The current binary makes the inputs (an older one under test may lack a flag).
-    auto make = [](const std::string& args) {
-      return test::runLisar(args).exitCode == 0;
-    };
-    writeText(i->sensor, json{{"incidence_deg", 35.0}, {"azimuth_spacing_m", 1.0},
-                              {"range_spacing_m", 1.0}}
-                             .dump());
+    auto make = [](const std::string& args) { return test::runLisar(args).exitCode == 0; };
+    writeText(
+        i->sensor,
+        json{{"incidence_deg", 35.0}, {"azimuth_spacing_m", 1.0}, {"range_spacing_m", 1.0}}.dump());
     i->ok = make("synth -o " + (d / "synth").string() + " --extent 100 --density 2") &&
             make("ground " + (d / "synth" / "cloud.las").string() + " -o " + i->ground.string()) &&
             make("dtm " + i->ground.string() + " -o " + i->dtm.string()) &&
@@ -217,7 +215,8 @@ TEST(Faults, Case1FullDiskEveryOutputKindFailsNamingTheFile) {
   LISAR_REQUIRE_SMALL_DISK(disk);
   LISAR_REQUIRE_INPUTS(in);
   // EXR (a DTM as EXR), PLY and OBJ meshes, LAS: each written once, then again with 16 KB left.
-  expectFailedOverwriteKeepsPrevious(disk, "dtm.exr", "dtm " + in.ground.string() + " --resolution 4",
+  expectFailedOverwriteKeepsPrevious(disk, "dtm.exr",
+                                     "dtm " + in.ground.string() + " --resolution 4",
                                      "dtm " + in.ground.string() + " --resolution 0.5", 16 * 1024);
   expectFailedOverwriteKeepsPrevious(disk, "city.ply", "mesh " + in.dtm.string() + " --max-error 5",
                                      "mesh " + in.dtm.string() + " --max-error 0.01", 16 * 1024);
@@ -284,9 +283,9 @@ TEST(Faults, Case1FullDiskRunNeverStampsAFailedStage) {
 TEST(Faults, Case2NearGrazingIncidenceIsRefusedAtOnceWithTheLargestThatRuns) {
   LISAR_REQUIRE_INPUTS(in);
   test::TempDir dir;
-  writeText(dir / "s.json", json{{"incidence_deg", 89.9999}, {"azimuth_spacing_m", 1.0},
-                                 {"range_spacing_m", 1.0}}
-                                .dump());
+  writeText(dir / "s.json",
+            json{{"incidence_deg", 89.9999}, {"azimuth_spacing_m", 1.0}, {"range_spacing_m", 1.0}}
+                .dump());
   const auto start = std::chrono::steady_clock::now();
   const auto r = run("simulate " + in.mesh.string() + " --sensor " + (dir / "s.json").string() +
                          " -o " + (dir / "sar").string(),
@@ -333,8 +332,11 @@ TEST(Faults, Case3LimitsAreBytesAgainstTheMemoryAvailable) {
   EXPECT_NE(r.err.find("--resolution"), std::string::npos) << r.err;
   // A 16000 x 16000 sensor grid: 256 M pixels, about 18 GB of layers.
   test::TempDir dir;
-  writeText(dir / "s.json", json{{"incidence_deg", 35.0}, {"rows", 16000}, {"cols", 16000},
-                                 {"azimuth0_m", 0.0}, {"range0_m", 0.0}}
+  writeText(dir / "s.json", json{{"incidence_deg", 35.0},
+                                 {"rows", 16000},
+                                 {"cols", 16000},
+                                 {"azimuth0_m", 0.0},
+                                 {"range0_m", 0.0}}
                                 .dump());
   r = run("simulate " + in.mesh.string() + " --sensor " + (dir / "s.json").string() + " -o " +
               (dir / "sar").string(),
@@ -348,9 +350,9 @@ TEST(Faults, Case3LimitsAreBytesAgainstTheMemoryAvailable) {
 TEST(Faults, Case4ASecondWriterOfAnOutputFolderFailsAtOnce) {
   test::TempDir dir;
   const fs::path out = dir / "out";
-  writeText(dir / "scene.json", json{{"output", out.string()},
-                                     {"synthetic", {{"extent", 100.0}, {"density", 2.0}}}}
-                                    .dump());
+  writeText(
+      dir / "scene.json",
+      json{{"output", out.string()}, {"synthetic", {{"extent", 100.0}, {"density", 2.0}}}}.dump());
   {
     const OutputLock held(out);  // as a first `lisar run` would
     const auto r = run("run " + (dir / "scene.json").string(), "", 30);
@@ -384,9 +386,9 @@ void setHeaderBounds(const fs::path& las, const double (&bounds)[6]) {
 TEST(Faults, Case5LyingHeaderBoundsAreNeverTrusted) {
   test::TempDir dir;
   writeLas(dir / "honest.las", flatGround(513000, 5403000, 60));
-  ASSERT_EQ(run("dtm " + (dir / "honest.las").string() + " -o " + (dir / "honest.tif").string())
-                .exitCode,
-            0);
+  ASSERT_EQ(
+      run("dtm " + (dir / "honest.las").string() + " -o " + (dir / "honest.tif").string()).exitCode,
+      0);
   const RasterF reference = readRasterF(dir / "honest.tif");
   const double nan = std::nan("");
   const struct {
@@ -407,9 +409,9 @@ TEST(Faults, Case5LyingHeaderBoundsAreNeverTrusted) {
     const RasterF d = readRasterF(tif);
     EXPECT_EQ(d.cols, reference.cols) << lie.name;
     EXPECT_EQ(d.values, reference.values) << lie.name;
-    const auto g = run("ground " + las.string() + " -o " + (dir / "g.las").string() +
-                           " --method smrf",
-                       kCapped, 60);
+    const auto g =
+        run("ground " + las.string() + " -o " + (dir / "g.las").string() + " --method smrf",
+            kCapped, 60);
     EXPECT_EQ(g.exitCode, 0) << lie.name << ": " << g.err;
   }
 }
@@ -427,7 +429,8 @@ TEST(Faults, Case6SceneValuesAreValidatedByTypeAndRangeNamingTheKeyPath) {
       {R"({"mesh": {"max_triangles": 2.5}})", "mesh.max_triangles: expected an integer (got 2.5)"},
       {R"({"mesh": {"wall_min_slope_deg": 120}})",
        "mesh.wall_min_slope_deg: must be in (0, 90] (got 120)"},
-      {R"({"mesh": {"wall_min_height": -3}})", "mesh.wall_min_height: must be in [0, 10000] (got -3)"},
+      {R"({"mesh": {"wall_min_height": -3}})",
+       "mesh.wall_min_height: must be in [0, 10000] (got -3)"},
       {R"({"products": {"geocode_resolution_m": -1}})",
        "products.geocode_resolution_m: must be in [0, 10000] (got -1)"},
       {R"({"mesh": {"walls": true, "walls": false}})", "duplicate key 'mesh.walls'"},
@@ -471,8 +474,9 @@ TEST(Faults, Case7LibraryExceptionsNeverReachTheUserRaw) {
     const char* text;
     const char* expected;
   } scenes[] = {
-      {R"({"sensor": {"incidence_deg": "steep"}})", "sensor: key 'incidence_deg': expected a number"},
-      {R"({"sensor": {"incidence_deg": null}})", "sensor: key 'incidence_deg': expected a number"},
+      {R"({"sensor": {"incidence_deg": "steep"}})",
+       "sensor: key 'incidence_deg': wrong type (string)"},
+      {R"({"sensor": {"incidence_deg": null}})", "sensor: key 'incidence_deg': wrong type (null)"},
       {R"({"dtm": {"resolution": 1e309}})", "invalid JSON"},
       {R"({"sensor": 5})", "key 'sensor': expected a JSON object, got number"},
   };
@@ -490,8 +494,7 @@ TEST(Faults, Case7LibraryExceptionsNeverReachTheUserRaw) {
             "WIDTH 5\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS -5\nDATA ascii\n1 2 3\n");
   const auto r = run("info " + (dir / "bad.pcd").string(), "", 30);
   EXPECT_EQ(r.exitCode, 1);
-  EXPECT_NE(r.err.find((dir / "bad.pcd").string() + ": PCD header: POINTS '-5'"),
-            std::string::npos)
+  EXPECT_NE(r.err.find((dir / "bad.pcd").string() + ": PCD header: POINTS '-5'"), std::string::npos)
       << r.err;
   EXPECT_EQ(r.err.find("_M_default_append"), std::string::npos) << r.err;
 }
@@ -557,9 +560,8 @@ TEST(Faults, Case8SigintAndSigtermRemoveTemporariesAndExit130And143) {
   for (const int sig : {SIGINT, SIGTERM}) {
     test::TempDir dir;
     const fs::path out = dir / "synth";
-    const int status =
-        interruptMidWrite({"synth", "-o", out.string(), "--extent", "300", "--density", "6"}, out,
-                          sig);
+    const int status = interruptMidWrite(
+        {"synth", "-o", out.string(), "--extent", "300", "--density", "6"}, out, sig);
     ASSERT_NE(status, -2) << "synth finished before it could be interrupted";
     ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
     EXPECT_EQ(WEXITSTATUS(status), 128 + sig);

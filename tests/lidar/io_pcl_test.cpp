@@ -117,8 +117,9 @@ TEST(PclIo, NanOrInfCoordinatesAreRejectedWithThePointIndex) {
 TEST(PclIo, BrokenFilesAreOneLineErrors) {
   test::TempDir dir;
   writeBytes(dir / "b.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nWIDTH banana\n");
-  EXPECT_EQ(errorOf([&] { readPointCloud(dir / "b.pcd"); }),
-            (dir / "b.pcd").string() + ": PCD header: WIDTH 'banana' is not a non-negative integer");
+  EXPECT_EQ(
+      errorOf([&] { readPointCloud(dir / "b.pcd"); }),
+      (dir / "b.pcd").string() + ": PCD header: WIDTH 'banana' is not a non-negative integer");
   writeBytes(dir / "b.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
                             "end_header\n1\n");
   const std::string message = errorOf([&] { readPointCloud(dir / "b.ply"); });

@@ -80,8 +80,8 @@ TEST(RenderLimits, GrazingIncidenceIsRefusedNamingTheLargestThatFits) {
     checkRenderCost(mesh, sensorAt(89.9999));
     FAIL() << "89.9999 deg was accepted";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(concat("the largest incidence that fits this scene is ",
-                                                 largest, " deg")),
+    EXPECT_NE(std::string(e.what()).find(
+                  concat("the largest incidence that fits this scene is ", largest, " deg")),
               std::string::npos)
         << e.what();
   }

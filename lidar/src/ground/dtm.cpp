@@ -69,10 +69,10 @@ DtmGrid gridFor(double minX, double minY, double maxX, double maxY, double cell,
 }
 
 void requireDtmMemory(const DtmGrid& g, const DtmOptions& options) {
-  requireMemory(double(g.cols) * g.rows * dtmBytesPerCell(options),
-                concat("dtm: a raster of ", g.cols, " x ", g.rows, " cells at ", options.resolution,
-                       " m"),
-                "use a coarser resolution (--resolution, dtm.resolution) or tile the input");
+  requireMemory(
+      double(g.cols) * g.rows * dtmBytesPerCell(options),
+      concat("dtm: a raster of ", g.cols, " x ", g.rows, " cells at ", options.resolution, " m"),
+      "use a coarser resolution (--resolution, dtm.resolution) or tile the input");
 }
 
 // Per-cell sum, lowest and count of the ground points, chunk by chunk; for the adaptive cell

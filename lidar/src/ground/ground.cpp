@@ -1,9 +1,10 @@
 // Ground method dispatch, candidates, class writing and the Sithole-Vosselman error measures.
+#include "lisar/lidar/ground.hpp"
+
 #include <algorithm>
 
 #include "lisar/core/error.hpp"
 #include "lisar/lidar/extent.hpp"
-#include "lisar/lidar/ground.hpp"
 
 namespace lisar {
 

@@ -40,8 +40,8 @@ GroundFileResult classifyGroundLasFile(const std::filesystem::path& in,
           // The header's bounds only pre-size the raster when the points justify its cells
           // (a lying header must not decide an allocation; the points grow it anyway).
           const double cell = options.smrf.cell / chunk.crs.horizontalToMetre();
-          const double cells = (header.max[0] - header.min[0]) / cell *
-                               ((header.max[1] - header.min[1]) / cell);
+          const double cells =
+              (header.max[0] - header.min[0]) / cell * ((header.max[1] - header.min[1]) / cell);
           bool holdsChunk = true;  // and when they hold the first chunk's points
           for (std::size_t i = 0; i < chunk.size() && holdsChunk; ++i)
             holdsChunk = !(std::isfinite(chunk.x[i]) && std::isfinite(chunk.y[i])) ||

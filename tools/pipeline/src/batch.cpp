@@ -25,8 +25,8 @@
 #include <thread>
 
 #include "lisar/core/atomic_file.hpp"
-#include "lisar/core/gdal_close.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/core/gdal_close.hpp"
 #include "lisar/core/json_options.hpp"
 #include "lisar/core/progress.hpp"
 #include "lisar/core/raster.hpp"
@@ -651,7 +651,8 @@ std::vector<fs::path> mosaicTiles(const BatchPlan& plan) {
     GDALDatasetH merged = GDALTranslate(tifTmp.c_str(), src, to, &usageError);
     GDALTranslateOptionsFree(to);
     GDALClose(src);
-    if (!merged) throw Error(concat(tif.string(), ": GDALTranslate failed: ", CPLGetLastErrorMsg()));
+    if (!merged)
+      throw Error(concat(tif.string(), ": GDALTranslate failed: ", CPLGetLastErrorMsg()));
     closeGdalDataset(merged, tif);
     tifOut.commit();
     written.push_back(tif);

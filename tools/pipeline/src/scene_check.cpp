@@ -107,10 +107,11 @@ void check(const Rule& r, const json& v) {
       break;
   }
   const double x = v.get<double>();
-  const bool ok = std::isfinite(x) && (r.openLo ? x > r.lo : x >= r.lo) &&
-                  (r.openHi ? x < r.hi : x <= r.hi);
+  const bool ok =
+      std::isfinite(x) && (r.openLo ? x > r.lo : x >= r.lo) && (r.openHi ? x < r.hi : x <= r.hi);
   // Integers: -1 as an unsigned count is caught here, before any conversion.
-  if (!ok || (v.is_number_integer() && !v.is_number_unsigned() && r.lo >= 0 && v.get<std::int64_t>() < 0))
+  if (!ok ||
+      (v.is_number_integer() && !v.is_number_unsigned() && r.lo >= 0 && v.get<std::int64_t>() < 0))
     throw Error(concat(r.path, ": ", rangeText(r), got));
 }
 
@@ -143,7 +144,8 @@ void validateScene(const json& scene) {
   if (const json* output = find(scene, "output"); output && output->get<std::string>().empty())
     throw Error("output: must be a folder (got \"\")");
   if (const json* sensor = find(scene, "sensor")) {
-    if (!sensor->is_object()) throw Error(concat("sensor: expected a JSON object (got ", sensor->dump(), ")"));
+    if (!sensor->is_object())
+      throw Error(concat("sensor: expected a JSON object (got ", sensor->dump(), ")"));
     parseSensor(*sensor, "sensor");  // types and ranges of every sensor key
   }
 }

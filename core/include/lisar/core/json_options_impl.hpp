@@ -11,11 +11,11 @@ namespace lisar {
 
 namespace detail {
 // The JSON value as T without nlohmann's silent conversions (-1 to 2^64 - 1, 2.5 to 2):
-// throws "<what>: expected ..." on a wrong type or a value T cannot hold.
+// throws "<what>: wrong type (...)" on a wrong type, "expected an integer" or a range on an integer
 template <class T>
 T strictJsonValue(const nlohmann::json& v, const std::string& what) {
   if constexpr (std::is_same_v<T, bool>) {
-    if (!v.is_boolean()) throw Error(concat(what, ": expected true or false (got ", v.dump(), ")"));
+    if (!v.is_boolean()) throw Error(concat(what, ": wrong type (", v.type_name(), ")"));
     return v.get<bool>();
   } else if constexpr (std::is_integral_v<T>) {
     if (!v.is_number_integer())
@@ -39,12 +39,12 @@ T strictJsonValue(const nlohmann::json& v, const std::string& what) {
     }
     return static_cast<T>(i);
   } else if constexpr (std::is_floating_point_v<T>) {
-    if (!v.is_number()) throw Error(concat(what, ": expected a number (got ", v.dump(), ")"));
+    if (!v.is_number()) throw Error(concat(what, ": wrong type (", v.type_name(), ")"));
     const T x = v.get<T>();
     if (!std::isfinite(x)) throw Error(concat(what, ": must be finite (got ", v.dump(), ")"));
     return x;
   } else if constexpr (std::is_same_v<T, std::string>) {
-    if (!v.is_string()) throw Error(concat(what, ": expected a string (got ", v.dump(), ")"));
+    if (!v.is_string()) throw Error(concat(what, ": wrong type (", v.type_name(), ")"));
     return v.get<std::string>();
   } else {
     try {

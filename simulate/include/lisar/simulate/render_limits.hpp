@@ -24,8 +24,8 @@ constexpr double kMinSampleBudget = 2e8;
 constexpr double kRenderBytesPerCell = 72.0;
 
 struct RenderCost {
-  double gridRows = 0, gridCols = 0;       // the image
-  double viewCols = 0, viewRows = 0;       // sensor-view samples: azimuth x elevation
+  double gridRows = 0, gridCols = 0;  // the image
+  double viewCols = 0, viewRows = 0;  // sensor-view samples: azimuth x elevation
   double samples() const { return viewCols * viewRows; }
   double sampleLimit() const {
     return std::max(kMinSampleBudget, kMaxSamplesPerPixel * gridRows * gridCols);
@@ -36,8 +36,8 @@ struct RenderCost {
 // The same grid and sampling as the GL renderer chooses (gl_renderer.cpp, render()).
 RenderCost estimateRenderCost(const TriangleMesh& mesh, const SensorConfig& sensor);
 
-// The largest incidence (degrees, 0.001 steps, at most 89.999) whose render of this mesh stays within
-// its sample limit with the sensor's other settings; 0 when none does.
+// The largest incidence (degrees, 0.001 steps, at most 89.999) whose render of this mesh stays
+// within its sample limit with the sensor's other settings; 0 when none does.
 double largestIncidenceWithinLimit(const TriangleMesh& mesh, const SensorConfig& sensor);
 
 // Throws lisar::Error "simulate: ..." when the render exceeds its sample limit or the memory
