@@ -82,6 +82,10 @@ lisar::tools::Action setup(CLI::App& sub) {
         "%zu nodata; z in %s\n",
         dtm.cols, dtm.rows, o->dtm.resolution, stats.groundPoints, stats.cellsWithGround,
         stats.cellsFilled, stats.cellsNodata, stats.verticalUnits.c_str());
+    if (stats.outliers || stats.noisePoints)
+      std::printf("dtm: the grid's extent leaves out %zu far outliers; %zu noise points (classes 7, "
+                  "18) do not stretch it\n",
+                  stats.outliers, stats.noisePoints);
     if (o->dtm.cellValue == lisar::DtmCellValue::Adaptive)
       std::printf("dtm: %zu of %zu cells with ground under a cover (their lowest point)\n",
                   stats.cellsLowest, stats.cellsWithGround);

@@ -374,7 +374,7 @@ RasterF buildDtm(const PointCloud& cloud, const DtmOptions& options,
   DtmAccumulator acc(grid, options.cellValue);
   acc.add(cloud, ground);
   RasterF dtm = acc.finish(options, cloud.crs, acc.added(), stats);
-  if (stats) stats->outliers = extent.outliers, stats->noiseOutside = extent.noise;
+  if (stats) stats->outliers = extent.outliers, stats->noisePoints = extent.noise;
   return dtm;
 }
 
@@ -436,7 +436,7 @@ RasterF buildDtmFromLas(const std::filesystem::path& path, const DtmOptions& opt
   }
   if (acc->added() == 0) noGround(options);
   RasterF dtm = acc->finish(options, crs, acc->added(), stats);
-  if (stats) stats->outliers = e.outliers, stats->noiseOutside = e.noise;
+  if (stats) stats->outliers = e.outliers, stats->noisePoints = e.noise;
   return dtm;
 }
 

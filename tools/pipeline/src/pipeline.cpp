@@ -578,7 +578,8 @@ class DtmStage final : public Stage {
     DtmStats stats;
     const RasterF dtm = buildDtm(cloud, options, nullptr, &stats);
     writeDtm(c.out / "dtm.tif", dtm, "metre");
-    return concat(dtm.cols, " x ", dtm.rows, " cells, ", stats.cellsFilled, " filled by the TIN");
+    return concat(dtm.cols, " x ", dtm.rows, " cells, ", stats.cellsFilled, " filled by the TIN",
+                  stats.outliers ? concat("; ", stats.outliers, " far outliers left out") : "");
   }
 };
 

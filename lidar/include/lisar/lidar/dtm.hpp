@@ -80,7 +80,7 @@ struct DtmStats {
   std::size_t cellsLowest = 0;  // adaptive: cells that took the lowest point (rough cover)
   std::size_t cellsClamped = 0;  // filled cells lowered to a return (clampFilled)
   std::size_t outliers = 0;      // far points left out of the grid (robust extent, extent.hpp)
-  std::size_t noiseOutside = 0;  // noise points (classes 7, 18), which never stretch the grid
+  std::size_t noisePoints = 0;  // noise points (classes 7, 18), which never stretch the grid
   std::string verticalUnits;  // the cloud's z unit ("metre", "foot", ...)
 };
 
