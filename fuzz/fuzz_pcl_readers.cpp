@@ -3,7 +3,9 @@
 // vector::_M_default_append before) must be an error naming the file, never a library exception
 // or an allocation beyond what the file can hold. The input is written to a .pcd and a .ply file
 // (the readers pick the format by extension). Run: build-fuzz/fuzz/fuzz_pcl_readers
-// fuzz/corpus/pcl -rss_limit_mb=1024
+// fuzz/corpus/pcl -rss_limit_mb=1024. Crashes found stay in fuzz/regressions/pcl/ (PCL 1.13
+// dereferenced null on a PCD header without DATA and on an unknown header line: now refused by
+// lidar/src/pcl_header_check.cpp; tests/e2e/faults_test.cpp reads both).
 #include <unistd.h>
 
 #include <cstddef>

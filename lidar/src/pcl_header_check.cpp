@@ -41,6 +41,9 @@ void checkPcdHeader(const std::filesystem::path& path) {
   const std::uintmax_t size = fileSize(in);
   long long width = -1, height = -1, points = -1, pointBytes = 0;
   std::string line, data;
+  // Entries of FIELDS, SIZE, TYPE, COUNT (-1: no such line). PCL 1.13 crashes on a header that
+  // lacks them (found by fuzz_pcl_readers: a header without DATA), so they are checked here.
+  long long fields = -1, sizes = -1, types = -1, counts = -1;
   for (int lines = 0; lines < 64 && std::getline(in, line); ++lines) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream words(line);
@@ -55,7 +58,21 @@ void checkPcdHeader(const std::filesystem::path& path) {
                            "' is not a non-negative integer"));
       return v;
     };
-    if (key == "WIDTH")
+    auto entries = [&] {
+      long long n = 0;
+      for (std::string w; words >> w;) ++n;
+      return n;
+    };
+    if (key.empty() || key[0] == '#') continue;  // comments
+    if (key != "VERSION" && key != "FIELDS" && key != "SIZE" && key != "TYPE" && key != "COUNT" &&
+        key != "WIDTH" && key != "HEIGHT" && key != "VIEWPOINT" && key != "POINTS" &&
+        key != "DATA")  // PCL 1.13 crashes on an unknown header line too
+      throw Error(concat(path.string(), ": PCD header: line ", lines + 1, ": unknown key"));
+    if (key == "FIELDS")
+      fields = entries();
+    else if (key == "TYPE")
+      types = entries();
+    else if (key == "WIDTH")
       width = count("WIDTH");
     else if (key == "HEIGHT")
       height = count("HEIGHT");
@@ -68,6 +85,7 @@ void checkPcdHeader(const std::filesystem::path& path) {
       for (long long x : v)
         if (x < 0 || x > 1 << 20)
           throw Error(concat(path.string(), ": PCD header: bad ", key, " value"));
+      (key == "SIZE" ? sizes : counts) = static_cast<long long>(v.size());
       if (key == "SIZE")
         for (long long x : v) pointBytes += x;
     } else if (key == "DATA") {
@@ -75,7 +93,14 @@ void checkPcdHeader(const std::filesystem::path& path) {
       break;
     }
   }
-  if (data.empty()) return;  // not a PCD header PCL can read: PCL's own error follows
+  const std::string where = concat(path.string(), ": PCD header: ");
+  if (data.empty()) throw Error(where + "no DATA line (ascii, binary or binary_compressed)");
+  if (data != "ascii" && data != "binary" && data != "binary_compressed")
+    throw Error(concat(where, "DATA '", data, "' is not ascii, binary or binary_compressed"));
+  if (fields <= 0 || sizes != fields || types != fields || (counts >= 0 && counts != fields))
+    throw Error(where + "FIELDS, SIZE, TYPE and COUNT must list the same number of fields");
+  if (width < 0 || (points < 0 && height < 0))
+    throw Error(where + "WIDTH and POINTS (or HEIGHT) are needed");
   if (width >= 0 && height >= 0 && points >= 0 && width * height != points)
     throw Error(concat(path.string(), ": PCD header: POINTS ", points, " is not WIDTH x HEIGHT (",
                        width, " x ", height, ")"));

@@ -497,6 +497,17 @@ TEST(Faults, Case7LibraryExceptionsNeverReachTheUserRaw) {
   EXPECT_NE(r.err.find((dir / "bad.pcd").string() + ": PCD header: POINTS '-5'"), std::string::npos)
       << r.err;
   EXPECT_EQ(r.err.find("_M_default_append"), std::string::npos) << r.err;
+  // Found by fuzz_pcl_readers: PCL 1.13 dereferences null on a header without DATA, or with an
+  // unknown line.
+  for (const auto& [file, expected] :
+       {std::pair{"pcd_without_data_line", "PCD header: no DATA line"},
+        std::pair{"pcd_unknown_header_line", "PCD header: line 2: unknown key"}}) {
+    const fs::path copy = dir / (std::string(file) + ".pcd");
+    fs::copy_file(fs::path(LISAR_SOURCE_DIR) / "fuzz" / "regressions" / "pcl" / file, copy);
+    const auto n = run("info " + copy.string(), "", 30);
+    EXPECT_EQ(n.exitCode, 1) << n.err;
+    EXPECT_NE(n.err.find(copy.string() + ": " + expected), std::string::npos) << n.err;
+  }
 }
 
 // ---- Case 8: temporaries of killed runs ------------------------------------------------------
