@@ -500,7 +500,7 @@ TEST(Faults, Case7LibraryExceptionsNeverReachTheUserRaw) {
   // Found by fuzz_pcl_readers: PCL 1.13 dereferences null on a header without DATA, or with an
   // unknown line.
   for (const auto& [file, expected] :
-       {std::pair{"pcd_without_data_line", "PCD header: no DATA line"},
+       {std::pair{"pcd_without_data_line", "PCD header: line 3: unknown key"},
         std::pair{"pcd_unknown_header_line", "PCD header: line 2: unknown key"}}) {
     const fs::path copy = dir / (std::string(file) + ".pcd");
     fs::copy_file(fs::path(LISAR_SOURCE_DIR) / "fuzz" / "regressions" / "pcl" / file, copy);
@@ -508,6 +508,11 @@ TEST(Faults, Case7LibraryExceptionsNeverReachTheUserRaw) {
     EXPECT_EQ(n.exitCode, 1) << n.err;
     EXPECT_NE(n.err.find(copy.string() + ": " + expected), std::string::npos) << n.err;
   }
+  writeText(dir / "nodata.pcd", "VERSION 0.7\nFIELDS x\nSIZE 4\nTYPE F\nWIDTH 1\nPOINTS 1\n");
+  const auto n = run("info " + (dir / "nodata.pcd").string(), "", 30);
+  EXPECT_NE(n.err.find((dir / "nodata.pcd").string() + ": PCD header: no DATA line"),
+            std::string::npos)
+      << n.err;
 }
 
 // ---- Case 8: temporaries of killed runs ------------------------------------------------------
