@@ -1,8 +1,10 @@
 // Ground method dispatch, candidates, class writing and the Sithole-Vosselman error measures.
+#include "lisar/lidar/ground.hpp"
+
 #include <algorithm>
 
 #include "lisar/core/error.hpp"
-#include "lisar/lidar/ground.hpp"
+#include "lisar/lidar/extent.hpp"
 
 namespace lisar {
 
@@ -41,7 +43,11 @@ std::vector<std::uint8_t> groundCandidates(const PointCloud& cloud, bool allRetu
 GroundResult classifyGround(const PointCloud& cloud, const GroundOptions& options) {
   if (cloud.empty()) throw Error("ground: the cloud has no points");
   GroundResult result;
-  const std::vector<std::uint8_t> candidates = groundCandidates(cloud, options.allReturns);
+  std::vector<std::uint8_t> candidates = groundCandidates(cloud, options.allReturns);
+  // Far outliers are no ground: they would stretch the filter's raster (extent.hpp).
+  const RobustExtent extent = robustXyExtent(cloud);
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (candidates[i] && !extent.accepts(cloud.x[i], cloud.y[i])) candidates[i] = 0;
   result.candidates = std::size_t(std::count(candidates.begin(), candidates.end(), 1));
   std::size_t classGround = 0;
   if (cloud.hasClassification())
