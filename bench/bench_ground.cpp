@@ -20,6 +20,8 @@
 // and 11 road: the bare-earth surface), DTM RMSE by land use (cell mean of the true terrain),
 // share of non-ground points with height above ground < -0.2 m.
 // --las FILE: the same accuracy figures on a real file against its own class 2.
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -27,18 +29,17 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
-#include <thread>
 #include <string>
+#include <thread>
 #include <vector>
 
-#include <sys/resource.h>
-
+#include "bench_support.hpp"
 #include "lisar/lidar/dtm.hpp"
 #include "lisar/lidar/ground.hpp"
+#include "lisar/lidar/ground_hardscenes.hpp"
 #include "lisar/lidar/io.hpp"
 #include "lisar/lidar/normalize.hpp"
 #include "lisar/lidar/synth.hpp"
-#include "bench_support.hpp"
 using lisar::bench::median;
 using lisar::bench::cpuSeconds;
 using lisar::bench::loadAverage;
@@ -328,6 +329,18 @@ void cityBench(std::size_t points, int runs, std::size_t pmfPoints) {
   std::printf("| --- | --- | --- | --- | --- | --- | --- |\n");
   printErrors("city (all)", "smrf", lisar::compareGround(ref, ground), median(tGround),
               cloud.size());
+  {
+    // Where the errors are: reference objects accepted and reference ground rejected, by class.
+    std::map<int, std::pair<std::size_t, std::size_t>> byClass;  // class -> (wrong, all)
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      auto& [wrong, all] = byClass[cloud.classification[i]];
+      ++all;
+      wrong += (ground[i] != 0) != (ref[i] != 0);
+    }
+    std::printf("city errors by class (wrong / points):");
+    for (const auto& [k, v] : byClass) std::printf(" %d: %zu/%zu", k, v.first, v.second);
+    std::printf("\n");
+  }
   if (pmfPoints > 0) {
     const lisar::PointCloud part = crop(cloud, pmfPoints);
     const std::vector<std::uint8_t> partRef = referenceGround(part, true);
@@ -590,12 +603,115 @@ void lasBench(const std::string& path, bool withPmf) {
   printNegatives((scene + " normalize (DTM from smrf), non-ground by smrf").c_str(), cloud, smrf);
 }
 
+// --scenes: the hard synthetic scenes (ground_hardscenes.hpp) and every --las FILE (any format
+// readPointCloud reads; reference ground = its class 2, noise 7/18 left out) with the default
+// filter and each alternative: Type I / II / total / kappa, filter time. One table.
+struct NamedMethod {
+  std::string name;
+  lisar::GroundOptions options;
+};
+
+std::vector<NamedMethod> tableMethods(bool withPmf) {
+  std::vector<NamedMethod> m;
+  lisar::GroundOptions base;
+  base.method = lisar::GroundMethod::Smrf;
+  base.smrf = gSmrf;
+  base.smrf.threads = gThreads;
+  m.push_back({"default", base});
+  // Each issue-17 step alone and together, on the same SMRF (the default row takes the command
+  // line's --smrf-* values).
+  auto variant = [&](const char* name, double lowDepth, double grow) {
+    lisar::GroundOptions v = base;
+    v.smrf.lowOutlierDepth = lowDepth;
+    v.smrf.growStep = grow;
+    m.push_back({name, v});
+  };
+  variant("smrf (issue 4)", 0, 0);
+  variant("smrf + low outliers", 1.0, 0);
+  variant("smrf + grow 0.2", 0, 0.2);
+  variant("smrf + low out. + grow 0.5", 1.0, 0.5);
+  if (withPmf) {
+    lisar::GroundOptions pmf = base;
+    pmf.method = lisar::GroundMethod::Pmf;
+    m.push_back({"pmf", pmf});
+  }
+  return m;
+}
+
+void tableRow(const std::string& scene, const std::string& method, const lisar::GroundErrors& e,
+              double wall, std::size_t points) {
+  std::printf("| %-20s | %-26s | %6.2f%% | %6.2f%% | %6.2f%% | %6.2f%% | %7.3f s | %5.2f M/s |\n",
+              scene.c_str(), method.c_str(), 100 * e.typeI(), 100 * e.typeII(), 100 * e.total(),
+              100 * e.kappa(), wall, points / wall / 1e6);
+  std::fflush(stdout);
+}
+
+void scenesBench(const std::vector<std::string>& files, bool withPmf, std::uint32_t seed,
+                 double spacing) {
+  const auto methods = tableMethods(withPmf);
+  std::printf(
+      "\n## ground filters on the hard scenes (seed %u, spacing %.2f m) and files\n\n"
+      "load average before: %s\n\n",
+      seed, spacing, loadAverage().c_str());
+  std::printf(
+      "| scene | method | Type I | Type II | total | kappa | time | speed |\n"
+      "| --- | --- | --- | --- | --- | --- | --- | --- |\n");
+  std::vector<double> meanTotal(methods.size(), 0.0);
+  int scenes = 0;
+  auto run = [&](const std::string& name, const lisar::PointCloud& cloud,
+                 const std::vector<std::uint8_t>& truth,
+                 const std::vector<std::uint8_t>& considered, bool inMean) {
+    for (std::size_t k = 0; k < methods.size(); ++k) {
+      const auto a = Clock::now();
+      const auto g = lisar::classifyGround(cloud, methods[k].options).isGround;
+      const double wall = seconds(a, Clock::now());
+      const lisar::GroundErrors e = lisar::compareGround(truth, g, considered);
+      tableRow(name, methods[k].name, e, wall, cloud.size());
+      if (inMean) meanTotal[k] += e.total();
+    }
+    scenes += inMean;
+  };
+  for (const auto kind : lisar::allHardGroundScenes()) {
+    const lisar::HardGroundScene s = lisar::makeHardGroundScene(kind, seed, spacing);
+    run(s.name, s.cloud, s.truth, {}, true);
+  }
+  for (const std::string& f : files) {
+    lisar::PointCloud cloud = lisar::readPointCloud(f);
+    if (!cloud.hasClassification()) {
+      std::printf("| %s | (no classification: skipped) | | | | | | |\n", f.c_str());
+      continue;
+    }
+    std::vector<std::uint8_t> truth(cloud.size()), considered(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const int c = cloud.classification[i];
+      truth[i] = c == 2;
+      considered[i] = c != 7 && c != 18;
+    }
+    const std::string name = std::filesystem::path(f).filename().string();
+    run(name, cloud, truth, considered, false);
+    // Many of autzen's class-1 points lie on the ground (a vendor class, not a manual one), so
+    // the errors are also given over the reference objects >= 0.5 m above its class-2 DTM.
+    lisar::PointCloud copy = cloud;
+    lisar::normalizeHeights(copy, lisar::buildDtm(cloud, {}, &truth));
+    const std::vector<double>& hag = copy.findExtra("HeightAboveGround")->values;
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      considered[i] = considered[i] && (truth[i] || hag[i] >= 0.5);
+    run(name + " obj>=0.5m", cloud, truth, considered, false);
+  }
+  for (std::size_t k = 0; k < methods.size(); ++k)
+    std::printf("| **mean, %d scenes** | %-26s | | | %6.2f%% | | | |\n", scenes,
+                methods[k].name.c_str(), 100 * meanTotal[k] / std::max(scenes, 1));
+  std::printf("\nload average after: %s\n", loadAverage().c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::size_t points = 10'000'000, pmfPoints = 1'000'000;
   int runs = 3;
-  bool city = true, withPmf = true;
+  bool city = true, withPmf = true, scenes = false;
+  std::uint32_t sceneSeed = 1;
+  double sceneSpacing = 1.0;
   std::vector<std::string> las;
   std::size_t tiledPoints = 0;
   std::string tiledPath;
@@ -613,12 +729,22 @@ int main(int argc, char** argv) {
     else if (a == "--pmf-points") pmfPoints = std::size_t(std::stod(next()));
     else if (a == "--las") las.push_back(next());
     else if (a == "--no-city") city = false;
+    else if (a == "--scenes")
+      scenes = true;
+    else if (a == "--scene-seed")
+      sceneSeed = std::uint32_t(std::stoul(next()));
+    else if (a == "--scene-spacing")
+      sceneSpacing = std::stod(next());
     else if (a == "--no-pmf") withPmf = false;
     else if (a == "--smrf-threshold") gSmrf.threshold = std::stod(next());
     else if (a == "--smrf-slope") gSmrf.slope = std::stod(next());
     else if (a == "--smrf-window") gSmrf.maxWindow = std::stod(next());
     else if (a == "--smrf-mean-passes") gSmrf.meanPasses = std::stoi(next());
     else if (a == "--smrf-square") gSmrf.squareWindows = true;
+    else if (a == "--smrf-low-outlier")
+      gSmrf.lowOutlierDepth = std::stod(next());
+    else if (a == "--smrf-grow")
+      gSmrf.growStep = std::stod(next());
     else if (a == "--threads") gThreads = std::stoi(next());
     else if (a == "--no-stream") gStream = false;
     else if (a == "--seed") gSeed = std::stoull(next());
@@ -643,6 +769,11 @@ int main(int argc, char** argv) {
     if (tiledPoints) {
       gTiled = {tiledPoints, tiledPath};
       cityBench(points, 0, 0);
+      return 0;
+    }
+    if (scenes) {
+      // The ground table alone: the scenes and the files.
+      scenesBench(las, withPmf, sceneSeed, sceneSpacing);
       return 0;
     }
     for (const auto& f : las) lasBench(f, withPmf);

@@ -63,6 +63,18 @@ lisar::tools::Action setup(CLI::App& sub) {
                  "SMRF refinement passes against the cell mean of the ground (lisar extension; 0 = "
                  "Pingel et al.)")
       ->capture_default_str();
+  sub.add_option("--low-outlier-depth", s.lowOutlierDepth,
+                 "SMRF low-outlier removal: a cell lower than the 3rd-lowest cell on the ring "
+                 "around it by more than this (m) leaves the minimum surface; 0 = off")
+      ->capture_default_str();
+  sub.add_option("--low-outlier-ring", s.lowOutlierRing,
+                 "SMRF low-outlier ring radius, m (low-point clusters must be narrower)")
+      ->capture_default_str();
+  sub.add_option("--grow-step", s.growStep,
+                 "SMRF region growing: object cells whose lowest point continues the terrain of "
+                 "two neighbours within this (m) become terrain again (terrace lobes, crests, "
+                 "ramps; also bridge decks); 0 = off (Pingel et al.)")
+      ->capture_default_str();
   sub.add_flag("--square-windows", s.squareWindows,
                "SMRF square windows: faster for large --window, slightly less accurate");
   auto& p = o->ground.pmf;

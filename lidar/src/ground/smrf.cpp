@@ -57,6 +57,109 @@ bool inpaintAligned(std::vector<float>& values, int cols, int rows, std::int64_t
   return true;
 }
 
+// Low outliers (SmrfOptions::lowOutlierDepth): NaN for every cell lower by more than `depth`
+// than the third-lowest filled cell on the ring of `ring` cells around it (4 filled ring cells at
+// least; the ring is mirrored at the border). Decided on the input grid only, so the result
+// does not depend on the order or threads.
+// Index reflected into [0, n) about the border cells (-1 when n is too small to reflect).
+int mirror(int i, int n) {
+  if (i < 0) i = -i;
+  if (i >= n) i = 2 * n - 2 - i;
+  return i >= 0 && i < n ? i : -1;
+}
+
+std::size_t removeLowOutliers(std::vector<float>& z, int cols, int rows, int ring, float depth,
+                              int threads) {
+  std::vector<std::pair<int, int>> offsets;
+  for (int dy = -ring; dy <= ring; ++dy)
+    for (int dx = -ring; dx <= ring; ++dx)
+      if (int(std::lround(std::hypot(double(dx), double(dy)))) == ring) offsets.push_back({dx, dy});
+  std::vector<std::uint8_t> outlier(z.size(), 0);
+  synth::parallelRows(rows, threads, [&](int r) {
+    for (int c = 0; c < cols; ++c) {
+      const float v = z[std::size_t(r) * cols + c];
+      if (std::isnan(v)) continue;
+      float low[3] = {INFINITY, INFINITY, INFINITY};
+      int filled = 0;
+      for (const auto& [dx, dy] : offsets) {
+        // Mirrored at the raster's border, so a ditch that runs off the edge still crosses the
+        // ring twice (measured: 112 ditch points lost at the edges without it).
+        const int cc = mirror(c + dx, cols), rr = mirror(r + dy, rows);
+        if (cc < 0 || rr < 0) continue;
+        const float w = z[std::size_t(rr) * cols + cc];
+        if (std::isnan(w)) continue;
+        ++filled;
+        if (w < low[2]) {
+          low[2] = w;
+          if (low[2] < low[1]) std::swap(low[1], low[2]);
+          if (low[1] < low[0]) std::swap(low[0], low[1]);
+        }
+      }
+      if (filled >= 4 && v < low[2] - depth) outlier[std::size_t(r) * cols + c] = 1;
+    }
+  });
+  std::size_t removed = 0;
+  for (std::size_t k = 0; k < z.size(); ++k)
+    if (outlier[k]) z[k] = NAN, ++removed;
+  return removed;
+}
+
+// Region growing (SmrfOptions::growStep) on the minimum surface: an object cell joins the
+// terrain when at least two of its 8 neighbours are terrain and each of them, extrapolated along
+// its own slope (from the neighbour beyond it in the same direction, when that one is terrain;
+// else level), meets the cell within `step`. Only filled cells (a candidate in the cell) grow
+// and are grown into: the inpainted values of empty cells join a roof to the ground across a
+// gap in coverage (or between sparse points) as a smooth ramp the growth would climb (measured:
+// coverage-gaps Type II 3.3 -> 9.2 %, terraces at 2 m spacing 1.0 -> 44 %). Rounds: every object
+// cell beside the terrain of the previous round is tested against it (decisions of a round do not
+// see each other), so the result does not depend on order or threads.
+void growTerrain(const std::vector<float>& minimum, const std::vector<std::uint8_t>& deepCut,
+                 std::vector<std::uint8_t>& object, int cols, int rows, float step) {
+  auto terrain = [&](int c, int r) {
+    if (c < 0 || r < 0 || c >= cols || r >= rows) return false;
+    const std::size_t k = std::size_t(r) * cols + c;
+    return !object[k] && !std::isnan(minimum[k]);
+  };
+  auto accepts = [&](int c, int r) {
+    const float v = minimum[std::size_t(r) * cols + c];
+    int agree = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        if ((dx == 0 && dy == 0) || !terrain(c + dx, r + dy)) continue;
+        const float n = minimum[std::size_t(r + dy) * cols + c + dx];
+        float predicted = n;
+        if (terrain(c + 2 * dx, r + 2 * dy))
+          predicted = 2 * n - minimum[std::size_t(r + 2 * dy) * cols + c + 2 * dx];
+        agree += std::fabs(v - predicted) <= step;
+      }
+    return agree >= 2;
+  };
+  std::vector<std::size_t> front, next, accepted;
+  std::vector<std::uint32_t> queued(object.size(), 0);
+  std::uint32_t round = 1;
+  for (std::size_t k = 0; k < object.size(); ++k)
+    if (object[k] && deepCut[k] && !std::isnan(minimum[k])) front.push_back(k);
+  while (!front.empty()) {
+    accepted.clear();
+    for (const std::size_t k : front)
+      if (accepts(int(k % cols), int(k / cols))) accepted.push_back(k);
+    for (const std::size_t k : accepted) object[k] = 0;
+    ++round;
+    next.clear();
+    for (const std::size_t k : accepted) {
+      const int r = int(k / cols), c = int(k % cols);
+      for (int rr = std::max(0, r - 1); rr <= std::min(rows - 1, r + 1); ++rr)
+        for (int cc = std::max(0, c - 1); cc <= std::min(cols - 1, c + 1); ++cc) {
+          const std::size_t n = std::size_t(rr) * cols + cc;
+          if (object[n] && deepCut[n] && !std::isnan(minimum[n]) && queued[n] != round)
+            queued[n] = round, next.push_back(n);
+        }
+    }
+    std::sort(next.begin(), next.end());
+    front.swap(next);
+  }
+}
+
 }  // namespace
 
 namespace detail {
@@ -69,6 +172,11 @@ SmrfRaster::SmrfRaster(const SmrfOptions& o, double h2m, double v2m)
   checkOption(o.threshold >= 0 && std::isfinite(o.threshold), "threshold", o.threshold, ">= 0");
   checkOption(o.scalar >= 0 && std::isfinite(o.scalar), "scalar", o.scalar, ">= 0");
   checkOption(o.threads >= 0, "threads", o.threads, ">= 0");
+  checkOption(o.lowOutlierDepth >= 0 && std::isfinite(o.lowOutlierDepth), "low outlier depth",
+              o.lowOutlierDepth, ">= 0");
+  checkOption(o.lowOutlierRing > 0 && std::isfinite(o.lowOutlierRing), "low outlier ring",
+              o.lowOutlierRing, "> 0");
+  checkOption(o.growStep >= 0 && std::isfinite(o.growStep), "grow step", o.growStep, ">= 0");
   cellNative_ = o.cell / h2m;
   threads_ = o.threads;
 }
@@ -169,9 +277,16 @@ void SmrfRaster::build() {
       if (!std::isnan(z)) zMinGrid_[std::size_t(r) * cols + c] = float(z * v2m_ - zRef_);
     }
   std::vector<double>().swap(zmin_);
+  // 1b. Low outliers (a lisar extension) leave the minimum surface.
+  if (o_.lowOutlierDepth > 0) {
+    const int ring = std::max(2, int(std::lround(o_.lowOutlierRing / o_.cell)));
+    lowOutliers_ =
+        removeLowOutliers(zMinGrid_, cols, rows, ring, float(o_.lowOutlierDepth), threads_);
+  }
   // 2. Inpainting.
   std::vector<float> surface = zMinGrid_;
   inpaintAligned(surface, cols, rows, gc0_, gr0_);
+  const std::vector<float> inpainted = o_.growStep > 0 ? surface : std::vector<float>();
   // 3. Progressive opening.
   const int maxRadius = int(std::ceil(o_.maxWindow / o_.cell - 1e-9));
   std::vector<std::uint8_t> object(cells, 0);
@@ -205,6 +320,24 @@ void SmrfRaster::build() {
       flag(previous, opening, radius);
       previous.swap(opening);
     }
+  }
+  // 3b. Convex terrain the opening cut joins the terrain again (a lisar extension).
+  // Only cells the opening lowered by more than kGrowMinCut and at most kGrowMaxCut grow back:
+  // terrain it cut (terrace lobes behind 2-5 m walls, crests, ramps) stands metres above the
+  // opening, while a meadow or a crop it flagged is lower than that and stays with SMRF's own
+  // threshold (measured on the 300 m city: growing every object cell took Type II from 8.7 to
+  // 22 %, low vegetation accepted); taller cuts are buildings and bridge decks far more often
+  // than terrain (measured: without the upper bound autzen's objects >= 0.5 m, Type II 15.3 ->
+  // 21.2 %, 906 roof points 6-13 m up accepted; the 6 m bridge deck accepted).
+  if (o_.growStep > 0) {
+    constexpr float kGrowMinCut = 1.0f, kGrowMaxCut = 5.0f;
+    const std::vector<float>& opened = surface;  // after the loop: the last (widest) opening
+    std::vector<std::uint8_t> deepCut(cells, 0);
+    for (std::size_t c = 0; c < cells; ++c) {
+      const float cut = inpainted[c] - opened[c];
+      deepCut[c] = cut > kGrowMinCut && cut <= kGrowMaxCut;
+    }
+    growTerrain(zMinGrid_, deepCut, object, cols, rows, float(o_.growStep));
   }
   // 4. Provisional ground surface.
   reference_ = zMinGrid_;

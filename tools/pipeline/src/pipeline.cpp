@@ -52,7 +52,9 @@ json defaultScene() {
           {"slope", SmrfOptions{}.slope},
           {"max_window", SmrfOptions{}.maxWindow},
           {"threshold", SmrfOptions{}.threshold},
-          {"scalar", SmrfOptions{}.scalar}}}}},
+          {"scalar", SmrfOptions{}.scalar},
+          {"low_outlier_depth", SmrfOptions{}.lowOutlierDepth},
+          {"grow_step", SmrfOptions{}.growStep}}}}},
       {"dtm", {{"resolution", 1.0}}},
       {"roughness",
        {{"regions", "grid:10"},
@@ -549,6 +551,8 @@ class GroundStage final : public Stage {
     options.smrf.maxWindow = opt<double>(s, "max_window");
     options.smrf.threshold = opt<double>(s, "threshold");
     options.smrf.scalar = opt<double>(s, "scalar");
+    options.smrf.lowOutlierDepth = opt<double>(s, "low_outlier_depth");
+    options.smrf.growStep = opt<double>(s, "grow_step");
     const GroundResult result = classifyGround(cloud, options);
     applyGroundClasses(cloud, result.isGround);
     writeLas(c.out / "ground.las", cloud);

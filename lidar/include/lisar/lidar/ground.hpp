@@ -59,6 +59,26 @@ struct SmrfOptions {
   // Square windows (van Herk / Gil-Werman, O(1) per cell and radius) instead of octagons: faster
   // for large windows, but more Type I on the synthetic city (7.5% against 5.7% at 30 m).
   bool squareWindows = false;
+  // Low-outlier removal before the morphology (lisar extension, issue 17; 0 = off): a cell whose
+  // lowest candidate lies more than lowOutlierDepth metres below the third-lowest filled cell
+  // on the ring of radius lowOutlierRing metres around it is dropped from the minimum surface
+  // and filled like an empty cell. Why a ring and not the neighbours: a cluster of low points
+  // (multipath) narrower than the ring hides each of its cells among the others; the third
+  // lowest tolerates two outliers on the ring. Without it, low outliers a few per 1000 points
+  // pull the progressive opening down everywhere and every cell becomes an "object" (measured:
+  // the whole low-noise scene rejected). Terrain cannot be lower than everything 8 m around it
+  // by more than 1 m except in a closed pit narrower than 16 m, which it then loses.
+  double lowOutlierDepth = 1.0;
+  double lowOutlierRing = 8.0;
+  // Object refinement by region growing (lisar extension, issue 17; 0 = off): an object cell
+  // with a candidate that the widest opening lowered by 1-5 m becomes terrain again when at
+  // least two of its 8 neighbours are terrain and each, extrapolated along its own slope, meets
+  // its lowest point within growStep metres; repeated until nothing changes. The opening cuts
+  // convex terrain (terrace lobes, hill tops, crests of steep slopes) although it joins the
+  // ground without a step; roofs, crowns and walls stand more than growStep above their
+  // neighbours and stay objects. 0.2 m: 0.3-0.5 m did as well on the hard scenes but accepted
+  // more meadow on the synthetic city (Type II 12.7 % at 0.3, 9.8 % at 0.2, 8.7 % off).
+  double growStep = 0.2;
   // Threads for the raster rows and point blocks (0: all cores). The result does not depend on
   // it (every cell and point is computed the same way).
   int threads = 0;
@@ -126,6 +146,17 @@ struct GroundErrors {
   double total() const {
     const std::size_t n = referenceGround + referenceObject;
     return n ? double(groundRejected + objectAccepted) / n : 0;
+  }
+  // Cohen's kappa of the two-class table (agreement beyond chance; 1 = perfect, 0 = chance).
+  double kappa() const {
+    const double n = double(referenceGround + referenceObject);
+    if (n == 0) return 0;
+    const double predictedGround = double(referenceGround - groundRejected + objectAccepted);
+    const double observed = 1 - total();
+    const double chance = (double(referenceGround) * predictedGround +
+                           double(referenceObject) * (n - predictedGround)) /
+                          (n * n);
+    return chance < 1 ? (observed - chance) / (1 - chance) : 1;
   }
 };
 GroundErrors compareGround(const std::vector<std::uint8_t>& reference,
