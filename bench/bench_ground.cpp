@@ -4,6 +4,13 @@
 //                [--smrf-threshold T] [--smrf-slope S] [--smrf-window W] [--smrf-mean-passes P]
 //                [--smrf-square] [--threads T] [--no-stream] [--write-tiled N PATH] [--seed S]
 //                [--dtm-variant mean|lowest|adaptive[:T[:R[:S]]]]... [--trim T|lowest]...
+//                [--smrf-scalar E] [--smrf-low-outlier D] [--smrf-grow S]
+//   bench_ground --scenes [--las FILE]... [--no-pmf] [--scene-seed N] [--scene-spacing M]
+//
+// --scenes: only the ground table (issue 17): the five hard synthetic scenes
+// (ground_hardscenes.hpp) and every --las FILE (any format readPointCloud reads; reference
+// ground = its class 2), with the default filter and each alternative (SMRF of issue 4, each
+// new step alone, PMF): Type I / II / total / kappa and the filter's time.
 //
 // Every timing is given as wall seconds and process CPU seconds (user + system), with the load
 // average before and after (the machine may be shared). --threads T: SMRF / normalize threads
@@ -738,6 +745,7 @@ int main(int argc, char** argv) {
     else if (a == "--no-pmf") withPmf = false;
     else if (a == "--smrf-threshold") gSmrf.threshold = std::stod(next());
     else if (a == "--smrf-slope") gSmrf.slope = std::stod(next());
+    else if (a == "--smrf-scalar") gSmrf.scalar = std::stod(next());
     else if (a == "--smrf-window") gSmrf.maxWindow = std::stod(next());
     else if (a == "--smrf-mean-passes") gSmrf.meanPasses = std::stoi(next());
     else if (a == "--smrf-square") gSmrf.squareWindows = true;

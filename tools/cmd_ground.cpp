@@ -71,9 +71,9 @@ lisar::tools::Action setup(CLI::App& sub) {
                  "SMRF low-outlier ring radius, m (low-point clusters must be narrower)")
       ->capture_default_str();
   sub.add_option("--grow-step", s.growStep,
-                 "SMRF region growing: object cells whose lowest point continues the terrain of "
-                 "two neighbours within this (m) become terrain again (terrace lobes, crests, "
-                 "ramps; also bridge decks); 0 = off (Pingel et al.)")
+                 "SMRF region growing: object cells the opening cut by 1-5 m whose lowest point "
+                 "continues the terrain of two neighbours within this (m) become terrain again "
+                 "(terrace lobes, crests); 0 = off (Pingel et al.)")
       ->capture_default_str();
   sub.add_flag("--square-windows", s.squareWindows,
                "SMRF square windows: faster for large --window, slightly less accurate");
