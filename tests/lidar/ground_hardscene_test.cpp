@@ -100,6 +100,13 @@ TEST(HardScenes, IssueFourSmrfFailsWhereTheNewStepsHelp) {
   SmrfOptions growOnly = issue4Smrf();
   growOnly.growStep = 0.2;
   EXPECT_LT(runSmrf(terraces.cloud, terraces.truth, growOnly).typeI(), 0.003);
+  // At 2 m spacing most 1 m cells are empty: the growth walks over them (measured totals:
+  // 1.33 % with it, 3.15 % without).
+  const HardGroundScene sparse = makeHardGroundScene(HardGroundSceneKind::Terraces, 1, 2.0);
+  SmrfOptions noGrow;
+  noGrow.growStep = 0;
+  EXPECT_NEAR(100 * runSmrf(sparse.cloud, sparse.truth).total(), 1.33, 0.3);
+  EXPECT_NEAR(100 * runSmrf(sparse.cloud, sparse.truth, noGrow).total(), 3.15, 0.3);
 }
 
 // A flat plane (0.5 m spacing) with the given extra points.

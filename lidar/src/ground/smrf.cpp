@@ -105,9 +105,9 @@ std::size_t removeLowOutliers(std::vector<float>& z, int cols, int rows, int rin
 }
 
 // Region growing (SmrfOptions::growStep) on the minimum surface: an object cell joins the
-// terrain when at least two of its 8 neighbours are terrain and each of them, extrapolated along
-// its own slope (from the neighbour beyond it in the same direction, when that one is terrain;
-// else level), meets the cell within `step`. Only filled cells (a candidate in the cell) grow
+// terrain when, in at least two of the 8 directions, the first filled cell (within kReach) is
+// terrain and, extrapolated along its own slope (from the next filled cell beyond it in the same
+// direction, when that one is terrain; else level), meets the cell within `step`. Only filled cells (a candidate in the cell) grow
 // and are grown into: the inpainted values of empty cells join a roof to the ground across a
 // gap in coverage (or between sparse points) as a smooth ramp the growth would climb (measured:
 // coverage-gaps Type II 3.3 -> 9.2 %, terraces at 2 m spacing 1.0 -> 44 %). Rounds: every object
@@ -115,21 +115,40 @@ std::size_t removeLowOutliers(std::vector<float>& z, int cols, int rows, int rin
 // see each other), so the result does not depend on order or threads.
 void growTerrain(const std::vector<float>& minimum, const std::vector<std::uint8_t>& deepCut,
                  std::vector<std::uint8_t>& object, int cols, int rows, float step) {
+  constexpr int kReach = 3;
   auto terrain = [&](int c, int r) {
     if (c < 0 || r < 0 || c >= cols || r >= rows) return false;
     const std::size_t k = std::size_t(r) * cols + c;
     return !object[k] && !std::isnan(minimum[k]);
+  };
+  // Along each of the 8 directions: the first filled cell within kReach cells, and when it is
+  // terrain, the next filled cell beyond it (again within kReach) for its slope. Sparse points
+  // leave empty cells between filled ones; walking over them keeps the growth going where the
+  // point spacing exceeds the cell.
+  auto filled = [&](int c, int r) {
+    return c >= 0 && r >= 0 && c < cols && r < rows &&
+           !std::isnan(minimum[std::size_t(r) * cols + c]);
+  };
+  auto firstFilled = [&](int c, int r, int dx, int dy) {
+    for (int j = 1; j <= kReach; ++j)
+      if (filled(c + j * dx, r + j * dy)) return j;
+    return 0;
   };
   auto accepts = [&](int c, int r) {
     const float v = minimum[std::size_t(r) * cols + c];
     int agree = 0;
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) {
-        if ((dx == 0 && dy == 0) || !terrain(c + dx, r + dy)) continue;
-        const float n = minimum[std::size_t(r + dy) * cols + c + dx];
+        if (dx == 0 && dy == 0) continue;
+        const int j = firstFilled(c, r, dx, dy);
+        if (j == 0 || !terrain(c + j * dx, r + j * dy)) continue;
+        const int nc = c + j * dx, nr = r + j * dy;
+        const float n = minimum[std::size_t(nr) * cols + nc];
         float predicted = n;
-        if (terrain(c + 2 * dx, r + 2 * dy))
-          predicted = 2 * n - minimum[std::size_t(r + 2 * dy) * cols + c + 2 * dx];
+        const int j2 = firstFilled(nc, nr, dx, dy);
+        if (j2 > 0 && terrain(nc + j2 * dx, nr + j2 * dy))
+          predicted = n + (n - minimum[std::size_t(nr + j2 * dy) * cols + nc + j2 * dx]) *
+                              float(j) / float(j2);
         agree += std::fabs(v - predicted) <= step;
       }
     return agree >= 2;
@@ -148,8 +167,8 @@ void growTerrain(const std::vector<float>& minimum, const std::vector<std::uint8
     next.clear();
     for (const std::size_t k : accepted) {
       const int r = int(k / cols), c = int(k % cols);
-      for (int rr = std::max(0, r - 1); rr <= std::min(rows - 1, r + 1); ++rr)
-        for (int cc = std::max(0, c - 1); cc <= std::min(cols - 1, c + 1); ++cc) {
+      for (int rr = std::max(0, r - kReach); rr <= std::min(rows - 1, r + kReach); ++rr)
+        for (int cc = std::max(0, c - kReach); cc <= std::min(cols - 1, c + kReach); ++cc) {
           const std::size_t n = std::size_t(rr) * cols + cc;
           if (object[n] && deepCut[n] && !std::isnan(minimum[n]) && queued[n] != round)
             queued[n] = round, next.push_back(n);

@@ -71,9 +71,10 @@ struct SmrfOptions {
   double lowOutlierDepth = 1.0;
   double lowOutlierRing = 8.0;
   // Object refinement by region growing (lisar extension, issue 17; 0 = off): an object cell
-  // with a candidate that the widest opening lowered by 1-5 m becomes terrain again when at
-  // least two of its 8 neighbours are terrain and each, extrapolated along its own slope, meets
-  // its lowest point within growStep metres; repeated until nothing changes. The opening cuts
+  // with a candidate that the widest opening lowered by 1-5 m becomes terrain again when, in at
+  // least two of the 8 directions, the nearest filled cell (within 3 cells) is terrain and,
+  // extrapolated along its own slope, meets its lowest point within growStep metres; repeated
+  // until nothing changes. The opening cuts
   // convex terrain (terrace lobes, hill tops, crests of steep slopes) although it joins the
   // ground without a step; roofs, crowns and walls stand more than growStep above their
   // neighbours and stay objects. 0.2 m: 0.3-0.5 m did as well on the hard scenes but accepted
