@@ -57,10 +57,6 @@ bool inpaintAligned(std::vector<float>& values, int cols, int rows, std::int64_t
   return true;
 }
 
-// Low outliers (SmrfOptions::lowOutlierDepth): NaN for every cell lower by more than `depth`
-// than the third-lowest filled cell on the ring of `ring` cells around it (4 filled ring cells at
-// least; the ring is mirrored at the border). Decided on the input grid only, so the result
-// does not depend on the order or threads.
 // Index reflected into [0, n) about the border cells (-1 when n is too small to reflect).
 int mirror(int i, int n) {
   if (i < 0) i = -i;
@@ -68,7 +64,11 @@ int mirror(int i, int n) {
   return i >= 0 && i < n ? i : -1;
 }
 
-std::size_t removeLowOutliers(std::vector<float>& z, int cols, int rows, int ring, float depth,
+// Low outliers (SmrfOptions::lowOutlierDepth): NaN for every cell lower by more than `depth`
+// than the third-lowest filled cell on the ring of `ring` cells around it (4 filled ring cells at
+// least; the ring is mirrored at the border). Decided on the input grid only, so the result
+// does not depend on the order or threads.
+void removeLowOutliers(std::vector<float>& z, int cols, int rows, int ring, float depth,
                               int threads) {
   std::vector<std::pair<int, int>> offsets;
   for (int dy = -ring; dy <= ring; ++dy)
@@ -98,19 +98,18 @@ std::size_t removeLowOutliers(std::vector<float>& z, int cols, int rows, int rin
       if (filled >= 4 && v < low[2] - depth) outlier[std::size_t(r) * cols + c] = 1;
     }
   });
-  std::size_t removed = 0;
   for (std::size_t k = 0; k < z.size(); ++k)
-    if (outlier[k]) z[k] = NAN, ++removed;
-  return removed;
+    if (outlier[k]) z[k] = NAN;
 }
 
 // Region growing (SmrfOptions::growStep) on the minimum surface: an object cell joins the
 // terrain when, in at least two of the 8 directions, the first filled cell (within kReach) is
 // terrain and, extrapolated along its own slope (from the next filled cell beyond it in the same
-// direction, when that one is terrain; else level), meets the cell within `step`. Only filled cells (a candidate in the cell) grow
-// and are grown into: the inpainted values of empty cells join a roof to the ground across a
-// gap in coverage (or between sparse points) as a smooth ramp the growth would climb (measured:
-// coverage-gaps Type II 3.3 -> 9.2 %, terraces at 2 m spacing 1.0 -> 44 %). Rounds: every object
+// direction, when that one is terrain; else level), meets the cell within `step`. Only filled
+// cells (a candidate in the cell) grow and are grown into: the inpainted values of empty cells
+// join a roof to the ground across a gap in coverage (or between sparse points) as a smooth
+// ramp the growth would climb (measured: coverage-gaps Type II 3.3 -> 9.2 %, terraces at 2 m
+// spacing 1.0 -> 44 %). Rounds: every object
 // cell beside the terrain of the previous round is tested against it (decisions of a round do not
 // see each other), so the result does not depend on order or threads.
 void growTerrain(const std::vector<float>& minimum, const std::vector<std::uint8_t>& deepCut,
@@ -299,8 +298,7 @@ void SmrfRaster::build() {
   // 1b. Low outliers (a lisar extension) leave the minimum surface.
   if (o_.lowOutlierDepth > 0) {
     const int ring = std::max(2, int(std::lround(o_.lowOutlierRing / o_.cell)));
-    lowOutliers_ =
-        removeLowOutliers(zMinGrid_, cols, rows, ring, float(o_.lowOutlierDepth), threads_);
+    removeLowOutliers(zMinGrid_, cols, rows, ring, float(o_.lowOutlierDepth), threads_);
   }
   // 2. Inpainting.
   std::vector<float> surface = zMinGrid_;

@@ -21,8 +21,6 @@ class SmrfRaster {
   // Pass 1: lowest candidate per cell.
   void addMinimum(const PointCloud& chunk, const std::vector<std::uint8_t>& candidates);
   bool empty() const { return used_ == 0; }
-  // After build: cells dropped as low outliers (SmrfOptions::lowOutlierDepth).
-  std::size_t lowOutlierCells() const { return lowOutliers_; }
   // The raster work: inpainting, progressive opening, provisional surface, slope.
   void build();
   // Pass 2: ground[i] = 1 when candidate i lies within threshold + scalar * slope of the
@@ -49,7 +47,7 @@ class SmrfRaster {
   std::vector<double> zmin_;
   std::int64_t minC_ = 0, minR_ = 0, maxC_ = -1, maxR_ = -1;
   double minZ_ = 0, zRef_ = 0;
-  std::size_t used_ = 0, lowOutliers_ = 0;
+  std::size_t used_ = 0;
   // After build: the candidates' cell range.
   std::int64_t gc0_ = 0, gr0_ = 0;
   int gcols_ = 0, grows_ = 0;
