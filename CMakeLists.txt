@@ -41,6 +41,7 @@ add_subdirectory(lidar)
 add_subdirectory(mesh)
 add_subdirectory(roughness)
 add_subdirectory(simulate)
+add_subdirectory(report)
 add_subdirectory(tools)
 
 if(LISAR_BUILD_TESTS)

@@ -22,4 +22,4 @@ cat > "$out/scene.json" <<'JSON'
 }
 JSON
 build/tools/lisar run "$out/scene.json"
-echo "outputs in $out/ (quicklook: $out/sar/quicklook.png, map: $out/products/geocoded.tif)"
+echo "outputs in $out/ -- open $out/report.html in a browser: every map with its legend, the radar image, the run"

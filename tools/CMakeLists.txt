@@ -6,7 +6,8 @@ add_library(lisar_pipeline STATIC ${pipeline_sources})
 add_library(lisar::pipeline ALIAS lisar_pipeline)
 target_include_directories(lisar_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/include)
 target_link_libraries(lisar_pipeline PUBLIC lisar::flags lisar::core lisar::lidar lisar::mesh
-                                            lisar::roughness lisar::simulate lisar_dep::json)
+                                            lisar::roughness lisar::simulate lisar::report
+                                            lisar_dep::json)
 # lisar batch mosaics with GDAL's utilities (GDALBuildVRT, GDALTranslate).
 target_link_libraries(lisar_pipeline PRIVATE lisar_dep::gdal)
 

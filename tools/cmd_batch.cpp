@@ -12,6 +12,7 @@
 #include "lisar/core/error.hpp"
 #include "lisar/core/json_options.hpp"
 #include "lisar/pipeline/batch.hpp"
+#include "lisar/pipeline/report_step.hpp"
 
 namespace {
 
@@ -103,6 +104,7 @@ lisar::tools::Action setup(CLI::App& sub) {
       std::size_t missing = 0;
       for (std::size_t i = 0; i < plan.tiles.size(); ++i) missing += !tileDone(plan, i);
       for (const auto& f : mosaicTiles(plan)) std::printf("%s\n", f.c_str());
+      std::printf("report -> %s\n", writeBatchReport(plan, {}, 0).c_str());
       if (missing) std::fprintf(stderr, "batch: %zu tiles not done: mosaic incomplete\n", missing);
       return missing ? 1 : 0;
     }
@@ -133,6 +135,7 @@ lisar::tools::Action setup(CLI::App& sub) {
     lisar::writeFileAtomic(plan.outDir / "summary.json", summaryJson(results, seconds).dump(2));
     std::printf("%s", formatSummary(results, seconds).c_str());
     for (const auto& f : mosaics) std::printf("mosaic -> %s\n", f.c_str());
+    std::printf("report -> %s\n", writeBatchReport(plan, results, seconds).c_str());
     return failed ? 1 : 0;
   };
 }

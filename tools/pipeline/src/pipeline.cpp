@@ -23,6 +23,7 @@
 #include "lisar/mesh/ply_io.hpp"
 #include "lisar/mesh/raster_mesh.hpp"
 #include "lisar/pipeline/acquisition.hpp"
+#include "lisar/pipeline/report_step.hpp"
 #include "lisar/roughness/bands.hpp"
 #include "lisar/roughness/estimate.hpp"
 #include "lisar/roughness/outputs.hpp"
@@ -805,6 +806,19 @@ class ProductsStage final : public Stage {
   }
 };
 
+// A PNG quicklook beside every map raster (DTM, DSM, roughness, geocoded), for report.html.
+class QuicklookStage final : public Stage {
+ public:
+  const char* name() const override { return "quicklooks"; }
+  const char* description() const override { return "PNG quicklook of every map, with legends"; }
+  std::vector<fs::path> inputs(const Context& c) const override { return quicklookInputs(c.out); }
+  std::vector<fs::path> outputs(const Context& c) const override {
+    return quicklookOutputs(c.out);
+  }
+  json options(const Context&) const override { return json::object(); }
+  std::string run(Context& c) override { return writeRunQuicklooks(c.out); }
+};
+
 // The target-error mode, once the cloud (its extent and heights) and the geometry are known:
 // chooses the knobs, logs each decision and writes OUTPUT/quality.json.
 void applyTargetMode(Context& c, const json& userScene) {
@@ -895,7 +909,8 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   Context c;
   c.scene = defaultScene();
   mergeStrict(c.scene, userScene, "");
-  for (const std::string& line : applyQualityPreset(c.scene, userScene))
+  const std::vector<std::string> qualityLog = applyQualityPreset(c.scene, userScene);
+  for (const std::string& line : qualityLog)
     std::fprintf(stderr, "lisar run: quality %s: %s\n",
                  c.scene["quality"].is_string() ? c.scene["quality"].get<std::string>().c_str()
                                                 : "target",
@@ -926,6 +941,7 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   stages.push_back(std::make_unique<MeshStage>());
   stages.push_back(std::make_unique<SimulateStage>());
   stages.push_back(std::make_unique<ProductsStage>());
+  stages.push_back(std::make_unique<QuicklookStage>());
 
   std::vector<StageSummary> summaries;
   Progress chain("run", stages.size());
@@ -960,6 +976,10 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
     chain.update(i + 1);
   }
   chain.finish();
+  const auto reportStart = std::chrono::steady_clock::now();
+  const fs::path report = writeRunReport(c.out, c.scene, userScene, summaries, qualityLog);
+  std::fprintf(stderr, "lisar run: report -> %s (%.2f s)\n", report.c_str(),
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - reportStart).count());
   return summaries;
 }
 

@@ -15,6 +15,8 @@
 //   simulate   sar/image.exr, sar/quicklook.png, sar/metadata.json
 //   products   products/geocoded.tif (backscatter dB, layover, shadow in the cloud's own CRS),
 //              products/radar.json (axes: azimuth time, slant range; corner latitude/longitude)
+//   quicklooks NAME.png beside every NAME.tif, quicklooks.json (report_step.hpp)
+// and after the chain, every time: report.html (the run as a page; lisar::report).
 //
 // Units: a cloud in feet is converted to metres once, in the ground stage (the projection stays,
 // its unit becomes the metre: Crs::withMetreUnits); the geocoded product is written back in the
