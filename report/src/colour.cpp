@@ -21,12 +21,11 @@ std::vector<Rgb> fromHex(std::initializer_list<unsigned> list) {
 }
 
 // matplotlib's viridis and magma at 0, 0.1, ..., 1 (perceptually uniform, colour-blind safe).
-const std::vector<Rgb> kViridis = fromHex({0x440154, 0x482475, 0x414487, 0x355f8d, 0x2a788e,
-                                           0x21918c, 0x22a884, 0x44bf70, 0x7ad151, 0xbddf26,
-                                           0xfde725});
-const std::vector<Rgb> kMagma = fromHex({0x000004, 0x140e36, 0x3b0f70, 0x641a80, 0x8c2981,
-                                         0xb73779, 0xde4968, 0xf7705c, 0xfe9f6d, 0xfecf92,
-                                         0xfcfdbf});
+const std::vector<Rgb> kViridis =
+    fromHex({0x440154, 0x482475, 0x414487, 0x355f8d, 0x2a788e, 0x21918c, 0x22a884, 0x44bf70,
+             0x7ad151, 0xbddf26, 0xfde725});
+const std::vector<Rgb> kMagma = fromHex({0x000004, 0x140e36, 0x3b0f70, 0x641a80, 0x8c2981, 0xb73779,
+                                         0xde4968, 0xf7705c, 0xfe9f6d, 0xfecf92, 0xfcfdbf});
 // ColorBrewer Greens (9 classes), light to dark.
 const std::vector<Rgb> kGreens = fromHex(
     {0xf7fcf5, 0xe5f5e0, 0xc7e9c0, 0xa1d99b, 0x74c476, 0x41ab5d, 0x238b45, 0x006d2c, 0x00441b});
@@ -44,39 +43,102 @@ std::vector<ColourScale> makeScales() {
   using roughness::SurfaceClass;
   std::vector<ColourScale> s;
   ColourScale height{"height", "height (m)", ScaleKind::Linear, 0, 1, true, kTerrain, {}, ""};
-  height.note = "hillshade (sun 315 deg, 45 deg high) tinted by height; limits: the 1st and 99th "
-                "percentile of this raster";
+  height.note =
+      "hillshade (sun 315 deg, 45 deg high) tinted by height; limits: the 1st and 99th "
+      "percentile of this raster";
   s.push_back(height);
-  s.push_back({"sigma_h", "sigma_h, RMS height (m)", ScaleKind::Log10, 0.01, 10, false, kViridis,
-               {}, "fixed limits 0.01-10 m, log axis (the same in every run)"});
-  s.push_back({"first_last", "first - last return (m)", ScaleKind::Linear, 0, 20, false, kViridis,
-               {}, "fixed limits 0-20 m"});
-  s.push_back({"canopy_height", "canopy height (m)", ScaleKind::Linear, 0, 30, false, kGreens, {},
+  s.push_back({"sigma_h",
+               "sigma_h, RMS height (m)",
+               ScaleKind::Log10,
+               0.01,
+               10,
+               false,
+               kViridis,
+               {},
+               "fixed limits 0.01-10 m, log axis (the same in every run)"});
+  s.push_back({"first_last",
+               "first - last return (m)",
+               ScaleKind::Linear,
+               0,
+               20,
+               false,
+               kViridis,
+               {},
+               "fixed limits 0-20 m"});
+  s.push_back({"canopy_height",
+               "canopy height (m)",
+               ScaleKind::Linear,
+               0,
+               30,
+               false,
+               kGreens,
+               {},
                "fixed limits 0-30 m"});
-  s.push_back({"point_count", "points per region", ScaleKind::Log10, 1, 10000, false, kViridis, {},
+  s.push_back({"point_count",
+               "points per region",
+               ScaleKind::Log10,
+               1,
+               10000,
+               false,
+               kViridis,
+               {},
                "fixed limits 1-10000, log axis"});
-  s.push_back({"share", "multi-return share", ScaleKind::Linear, 0, 1, false, kMagma, {},
+  s.push_back({"share",
+               "multi-return share",
+               ScaleKind::Linear,
+               0,
+               1,
+               false,
+               kMagma,
+               {},
                "fixed limits 0-1: share of the pulses with more than one return"});
-  s.push_back({"backscatter_db", "backscatter beta0 (dB)", ScaleKind::Linear, -25, 5, false, kGrey,
-               {}, "fixed limits -25..+5 dB"});
+  s.push_back({"backscatter_db",
+               "backscatter beta0 (dB)",
+               ScaleKind::Linear,
+               -25,
+               5,
+               false,
+               kGrey,
+               {},
+               "fixed limits -25..+5 dB"});
   auto name = [](SurfaceClass c) { return std::string(roughness::surfaceClassName(c)); };
-  s.push_back({"classes", "roughness class at the band", ScaleKind::Categorical, 0, 0, false, {},
-               {{int(SurfaceClass::Smooth), name(SurfaceClass::Smooth), kSmooth},
-                {int(SurfaceClass::Intermediate), name(SurfaceClass::Intermediate), kIntermediate},
-                {int(SurfaceClass::Rough), name(SurfaceClass::Rough), kRough},
-                {int(SurfaceClass::BelowNoiseFloor), name(SurfaceClass::BelowNoiseFloor),
-                 kBelowNoise}},
-               "Fraunhofer (smooth) and Rayleigh (rough) criteria at the band; transparent: no "
-               "estimate"});
+  s.push_back(
+      {"classes",
+       "roughness class at the band",
+       ScaleKind::Categorical,
+       0,
+       0,
+       false,
+       {},
+       {{int(SurfaceClass::Smooth), name(SurfaceClass::Smooth), kSmooth},
+        {int(SurfaceClass::Intermediate), name(SurfaceClass::Intermediate), kIntermediate},
+        {int(SurfaceClass::Rough), name(SurfaceClass::Rough), kRough},
+        {int(SurfaceClass::BelowNoiseFloor), name(SurfaceClass::BelowNoiseFloor), kBelowNoise}},
+       "Fraunhofer (smooth) and Rayleigh (rough) criteria at the band; transparent: no "
+       "estimate"});
   // Material ids of material_<band>.tif, named as in the roughness module's table.
   const Rgb materialColour[] = {kNoEstimate, kSmooth, kIntermediate, kRough, kVegetation};
-  ColourScale materials{"materials", "renderer material", ScaleKind::Categorical, 0, 0, false,
-                        {}, {}, "material ids of materials.json; transparent: nodata (255)"};
+  ColourScale materials{"materials",
+                        "renderer material",
+                        ScaleKind::Categorical,
+                        0,
+                        0,
+                        false,
+                        {},
+                        {},
+                        "material ids of materials.json; transparent: nodata (255)"};
   const auto& table = roughness::roughnessMaterials();
   for (std::size_t i = 0; i < table.size() && i < std::size(materialColour); ++i)
     materials.categories.push_back({int(i), table[i].name, materialColour[i]});
   s.push_back(materials);
-  s.push_back({"stretched", "value", ScaleKind::Linear, 0, 1, true, kViridis, {},
+  s.push_back({"stretched",
+               "value",
+               ScaleKind::Linear,
+               0,
+               1,
+               true,
+               kViridis,
+               {},
                "limits: the 1st and 99th percentile of this raster"});
   return s;
 }
@@ -127,8 +189,10 @@ std::vector<double> ColourScale::ticks(double lo, double hi) const {
   }
   // About five ticks on a 1-2-5 step.
   const double raw = (hi - lo) / 5, mag = std::pow(10.0, std::floor(std::log10(raw)));
-  const double step = raw / mag < 1.5 ? mag : raw / mag < 3.5 ? 2 * mag : raw / mag < 7.5 ? 5 * mag
-                                                                                         : 10 * mag;
+  const double step = raw / mag < 1.5   ? mag
+                      : raw / mag < 3.5 ? 2 * mag
+                      : raw / mag < 7.5 ? 5 * mag
+                                        : 10 * mag;
   for (double v = std::ceil(lo / step - 1e-9) * step; v <= hi + 1e-9 * step; v += step)
     out.push_back(std::abs(v) < 1e-12 * step ? 0.0 : v);
   return out;

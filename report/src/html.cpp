@@ -57,12 +57,23 @@ std::string escapeHtml(const std::string& text) {
   out.reserve(text.size());
   for (char ch : text) {
     switch (ch) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += ch;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += ch;
     }
   }
   return out;
@@ -143,7 +154,8 @@ std::string legendSvg(const ColourScale& scale, double lo, double hi) {
   return s.str();
 }
 
-std::string quicklookGallery(const std::vector<QuicklookEntry>& entries, const std::string& prefix) {
+std::string quicklookGallery(const std::vector<QuicklookEntry>& entries,
+                             const std::string& prefix) {
   std::ostringstream s;
   s << "<div class=\"gallery\">\n";
   for (const QuicklookEntry& e : entries) {
@@ -244,7 +256,8 @@ std::string classShareTable(const fs::path& dir) {
     const auto colour = classes.colourOf(double(c), 0, 0);
     s << "<th>";
     if (colour)
-      s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"12\" height=\"12\"><rect width=\"12\" "
+      s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"12\" height=\"12\"><rect "
+           "width=\"12\" "
            "height=\"12\" fill=\""
         << hex(*colour) << "\"/></svg> ";
     s << escapeHtml(c == SurfaceClass::None ? "no estimate" : roughness::surfaceClassName(c))
@@ -285,8 +298,7 @@ std::string fileTable(const fs::path& dir, const fs::path& pageDir) {
       continue;
     }
     if (!it->is_regular_file() || name.find(".tmp") != std::string::npos) continue;
-    files.emplace_back(it->path().lexically_relative(pageDir).generic_string(),
-                       it->file_size(ec));
+    files.emplace_back(it->path().lexically_relative(pageDir).generic_string(), it->file_size(ec));
   }
   std::sort(files.begin(), files.end());
   std::ostringstream s;

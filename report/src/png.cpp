@@ -15,8 +15,8 @@ void writeRgbaPng(const std::filesystem::path& path, const RgbaImage& image) {
   png.width = static_cast<png_uint_32>(image.width);
   png.height = static_cast<png_uint_32>(image.height);
   png.format = PNG_FORMAT_RGBA;
-  if (!png_image_write_to_file(&png, out.tempPath().c_str(), 0, image.rgba.data(),
-                               image.width * 4, nullptr))
+  if (!png_image_write_to_file(&png, out.tempPath().c_str(), 0, image.rgba.data(), image.width * 4,
+                               nullptr))
     throw Error(concat(path.string(), ": cannot write PNG: ", png.message));
   out.commit();
 }

@@ -135,8 +135,8 @@ RgbaImage renderQuicklook(const std::vector<RasterF>& bands, const QuicklookReci
         alpha = 1;
         if (!shade.empty()) {
           // Flat ground keeps the height colour; slopes facing the sun brighten, others darken.
-          const double f = std::clamp(0.25 + 0.75 * shade[i] / std::sin(kSunElevationDeg * M_PI / 180),
-                                      0.0, 1.3);
+          const double f = std::clamp(
+              0.25 + 0.75 * shade[i] / std::sin(kSunElevationDeg * M_PI / 180), 0.0, 1.3);
           for (double& c : rgb) c *= f;
         }
       }
@@ -224,7 +224,8 @@ std::vector<QuicklookEntry> readQuicklookIndex(const fs::path& dir) {
   if (!fs::exists(file)) return entries;
   const nlohmann::json doc = readJsonFile(file.string());
   try {
-    for (const nlohmann::json& j : doc.at("quicklooks")) entries.push_back(QuicklookEntry::fromJson(j));
+    for (const nlohmann::json& j : doc.at("quicklooks"))
+      entries.push_back(QuicklookEntry::fromJson(j));
   } catch (const nlohmann::json::exception& e) {
     throw Error(concat(file.string(), ": ", e.what()));
   }

@@ -32,7 +32,8 @@ std::string relativeTo(const std::string& path, const fs::path& dir) {
 }
 
 std::string link(const std::string& relative, const fs::path& dir) {
-  if (!fs::exists(dir / relative)) return concat("<code>", escapeHtml(relative), "</code> (missing)");
+  if (!fs::exists(dir / relative))
+    return concat("<code>", escapeHtml(relative), "</code> (missing)");
   return concat("<a href=\"", hrefFor(relative), "\">", escapeHtml(relative), "</a>");
 }
 
@@ -58,9 +59,9 @@ std::string sceneTable(const std::vector<SceneKey>& keys) {
   std::ostringstream s;
   s << "<table class=\"scene\"><tr><th>key</th><th>value</th><th>from</th></tr>\n";
   for (const SceneKey& k : keys)
-    s << "<tr class=\"" << k.source << "\"><td><code>" << escapeHtml(k.key) << "</code></td><td><code>"
-      << escapeHtml(k.value) << "</code></td><td><span class=\"tag " << k.source << "\">"
-      << k.source << "</span></td></tr>\n";
+    s << "<tr class=\"" << k.source << "\"><td><code>" << escapeHtml(k.key)
+      << "</code></td><td><code>" << escapeHtml(k.value) << "</code></td><td><span class=\"tag "
+      << k.source << "\">" << k.source << "</span></td></tr>\n";
   s << "</table>\n";
   return s.str();
 }
@@ -89,7 +90,8 @@ std::string qualitySection(const fs::path& out, const json& scene,
                            const std::vector<std::string>& presetLog) {
   std::ostringstream s;
   const json& quality = scene.contains("quality") ? scene["quality"] : json("");
-  s << "<p>scene key <code>quality</code> = <code>" << escapeHtml(quality.dump()) << "</code></p>\n";
+  s << "<p>scene key <code>quality</code> = <code>" << escapeHtml(quality.dump())
+    << "</code></p>\n";
   if (!presetLog.empty()) {
     s << "<ul>\n";
     for (const std::string& line : presetLog) s << "<li>" << escapeHtml(line) << "</li>\n";
@@ -113,7 +115,8 @@ std::string qualitySection(const fs::path& out, const json& scene,
     }
     if (q.contains("log")) {
       s << "<ul>\n";
-      for (const json& line : q["log"]) s << "<li>" << escapeHtml(line.get<std::string>()) << "</li>\n";
+      for (const json& line : q["log"])
+        s << "<li>" << escapeHtml(line.get<std::string>()) << "</li>\n";
       s << "</ul>\n";
     }
   } else if (presetLog.empty()) {
@@ -145,10 +148,12 @@ fs::path writeRunReport(const RunReport& r) {
   std::ostringstream b;
   const std::string input = r.scene.value("input", std::string());
   b << "<p>input <code>" << escapeHtml(input) << "</code>, output <code>"
-    << escapeHtml(r.out.string()) << "</code>. Every picture and link is a file of this folder; "
+    << escapeHtml(r.out.string())
+    << "</code>. Every picture and link is a file of this folder; "
        "the page needs no network.</p>\n";
   b << "<h2 id=\"stages\">Stages</h2>\n" << stageTable(r.stages, r.out);
-  b << "<h2 id=\"quality\">Quality decisions</h2>\n" << qualitySection(r.out, r.scene, r.qualityLog);
+  b << "<h2 id=\"quality\">Quality decisions</h2>\n"
+    << qualitySection(r.out, r.scene, r.qualityLog);
   b << "<h2 id=\"radar\">Radar image</h2>\n" << radarSection(r.out, "");
   const std::vector<QuicklookEntry> quicklooks = readQuicklookIndex(r.out);
   b << "<h2 id=\"maps\">Maps</h2>\n<p>North up; transparent (checkered) cells have no value.</p>\n"
@@ -162,20 +167,25 @@ fs::path writeRunReport(const RunReport& r) {
     << sceneTable(sceneKeys(r.scene, r.userScene, r.defaults));
   b << "<h2 id=\"files\">Files</h2>\n" << fileTable(r.out, r.out);
   const fs::path path = r.out / "report.html";
-  writeFileAtomic(path, htmlPage("lisar run: " + (input == "synthetic" ? std::string("synthetic city")
-                                                                        : fs::path(input).filename().string()),
-                                 b.str()));
+  writeFileAtomic(
+      path, htmlPage("lisar run: " + (input == "synthetic" ? std::string("synthetic city")
+                                                           : fs::path(input).filename().string()),
+                     b.str()));
   return path;
 }
 
 std::string tileIndexSvg(const std::vector<TileRow>& tiles) {
-  if (tiles.empty()) return "";
-  double minX = tiles[0].minX, minY = tiles[0].minY, maxX = tiles[0].maxX, maxY = tiles[0].maxY;
-  for (const TileRow& t : tiles) {
-    minX = std::min(minX, t.minX), minY = std::min(minY, t.minY);
-    maxX = std::max(maxX, t.maxX), maxY = std::max(maxY, t.maxY);
+  // A tile that could not be read has no extent: it is listed under the map, not drawn.
+  std::vector<const TileRow*> drawn;
+  for (const TileRow& t : tiles)
+    if (t.maxX > t.minX && t.maxY > t.minY) drawn.push_back(&t);
+  if (drawn.empty()) return "";
+  double minX = drawn[0]->minX, minY = drawn[0]->minY, maxX = drawn[0]->maxX, maxY = drawn[0]->maxY;
+  for (const TileRow* t : drawn) {
+    minX = std::min(minX, t->minX), minY = std::min(minY, t->minY);
+    maxX = std::max(maxX, t->maxX), maxY = std::max(maxY, t->maxY);
   }
-  const double spanX = std::max(maxX - minX, 1e-9), spanY = std::max(maxY - minY, 1e-9);
+  const double spanX = maxX - minX, spanY = maxY - minY;
   const double scale = 560.0 / std::max(spanX, spanY), pad = 10;
   const double w = spanX * scale + 2 * pad, h = spanY * scale + 2 * pad;
   struct StatusStyle {
@@ -195,7 +205,8 @@ std::string tileIndexSvg(const std::vector<TileRow>& tiles) {
   std::ostringstream s;
   s << "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"tiles\" width=\"" << std::lround(w)
     << "\" height=\"" << std::lround(h + 30) << "\" role=\"img\">";
-  for (const TileRow& t : tiles) {
+  for (const TileRow* tile : drawn) {
+    const TileRow& t = *tile;
     // North up: y grows downwards on the page.
     const double x0 = pad + (t.minX - minX) * scale, y0 = pad + (maxY - t.maxY) * scale;
     const double tw = (t.maxX - t.minX) * scale, th = (t.maxY - t.minY) * scale;
@@ -209,11 +220,18 @@ std::string tileIndexSvg(const std::vector<TileRow>& tiles) {
   double x = pad;
   for (const StatusStyle& st : styles) {
     s << "<rect x=\"" << x << "\" y=\"" << h + 8 << "\" width=\"14\" height=\"14\" fill=\""
-      << st.colour << "\" fill-opacity=\"0.55\" stroke=\"#222\"/><text x=\"" << x + 20
-      << "\" y=\"" << h + 19.5 << "\" font-size=\"12\">" << st.label << "</text>";
+      << st.colour << "\" fill-opacity=\"0.55\" stroke=\"#222\"/><text x=\"" << x + 20 << "\" y=\""
+      << h + 19.5 << "\" font-size=\"12\">" << st.label << "</text>";
     x += 150;
   }
   s << "</svg>";
+  if (drawn.size() < tiles.size()) {
+    s << "<p class=\"note\">not on the map (no extent):";
+    for (const TileRow& t : tiles)
+      if (!(t.maxX > t.minX && t.maxY > t.minY))
+        s << " " << escapeHtml(concat(t.name, " (", styleOf(t.status).label, ")"));
+    s << "</p>";
+  }
   return s.str();
 }
 
@@ -225,14 +243,17 @@ fs::path writeBatchReport(const BatchReport& r) {
   b << "<p>" << r.tiles.size() << " tiles: " << counts[0] << " ran, " << counts[1]
     << " skipped (up to date), " << counts[2] << " failed or not run; " << seconds(r.seconds)
     << " s. Output <code>" << escapeHtml(r.out.string()) << "</code>.</p>\n";
-  b << "<h2 id=\"tiles\">Tile index</h2>\n" << tileIndexSvg(r.tiles)
-    << "<p class=\"note\">each tile's core (" << escapeHtml(r.units) << "), north up</p>\n";
+  b << "<h2 id=\"tiles\">Tile index</h2>\n"
+    << tileIndexSvg(r.tiles) << "<p class=\"note\">each tile's core (" << escapeHtml(r.units)
+    << "), north up</p>\n";
   b << "<table class=\"tiles\"><tr><th>tile</th><th>status</th><th>seconds</th><th>points</th>"
        "<th>report</th><th>error</th></tr>\n";
   for (const TileRow& t : r.tiles) {
     b << "<tr><td>" << escapeHtml(t.name) << "</td><td"
       << (t.status == "failed" ? " class=\"status-failed\"" : "") << ">"
-      << escapeHtml(t.status == "skipped" ? "skipped (up to date)" : t.status == "done" ? "ran" : t.status)
+      << escapeHtml(t.status == "skipped" ? "skipped (up to date)"
+                    : t.status == "done"  ? "ran"
+                                          : t.status)
       << "</td><td class=\"num\">" << seconds(t.seconds) << "</td><td class=\"num\">" << t.points
       << "</td><td>" << (t.report.empty() ? "" : link(t.report, r.out)) << "</td><td>"
       << escapeHtml(t.error) << "</td></tr>\n";
@@ -248,7 +269,8 @@ fs::path writeBatchReport(const BatchReport& r) {
     << "; the mosaic:</p>\n"
     << fileTable(r.out / "mosaic", r.out);
   const fs::path path = r.out / "report.html";
-  writeFileAtomic(path, htmlPage("lisar batch: " + std::to_string(r.tiles.size()) + " tiles", b.str()));
+  writeFileAtomic(path,
+                  htmlPage("lisar batch: " + std::to_string(r.tiles.size()) + " tiles", b.str()));
   return path;
 }
 

@@ -40,8 +40,8 @@ inline std::string checkWellFormed(const std::string& html) {
     const bool closing = i + 1 < n && html[i + 1] == '/';
     std::size_t p = i + (closing ? 2 : 1);
     std::size_t q = p;
-    while (q < n && (std::isalnum(static_cast<unsigned char>(html[q])) || html[q] == '-' ||
-                     html[q] == ':'))
+    while (q < n &&
+           (std::isalnum(static_cast<unsigned char>(html[q])) || html[q] == '-' || html[q] == ':'))
       ++q;
     const std::string name = html.substr(p, q - p);
     if (name.empty()) return fail("tag without a name");

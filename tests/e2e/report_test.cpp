@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "html_check.hpp"
+#include "lisar/core/error.hpp"
 #include "lisar/core/raster.hpp"
 #include "test_support.hpp"
 
@@ -118,10 +119,10 @@ TEST(Report, DemoSceneRendersInHeadlessChromium) {
   html.insert(html.rfind("</body>"), check);
   std::ofstream(out / "report_check.html") << html;
   const fs::path profile = dir / "chromium-profile";
-  const int dom = runShell(concat("timeout 180 ", browser, " ", browserFlags(profile),
-                                  "--virtual-time-budget=10000 --dump-dom 'file://",
-                                  (out / "report_check.html").string(), "' >",
-                                  (dir / "dom.html").string(), " 2>", (dir / "chromium.log").string()));
+  const int dom = runShell(concat(
+      "timeout 180 ", browser, " ", browserFlags(profile),
+      "--virtual-time-budget=10000 --dump-dom 'file://", (out / "report_check.html").string(),
+      "' >", (dir / "dom.html").string(), " 2>", (dir / "chromium.log").string()));
   ASSERT_EQ(dom, 0) << readText(dir / "chromium.log");
   const std::string dumped = readText(dir / "dom.html");
   const std::string expected = concat("images=", images, " loaded=", images, " broken=;");
@@ -129,17 +130,17 @@ TEST(Report, DemoSceneRendersInHeadlessChromium) {
       << "expected " << expected << "; "
       << dumped.substr(std::min(dumped.size(), dumped.find("images=")), 400);
   // The legends are real text in the rendered document.
-  for (const char* text : {"sigma_h, RMS height (m)", "intermediate", "backscatter beta0 (dB)",
-                           "azimuth (m)", "0.01"})
+  for (const char* text :
+       {"sigma_h, RMS height (m)", "intermediate", "backscatter beta0 (dB)", "azimuth (m)", "0.01"})
     EXPECT_NE(dumped.find(text), std::string::npos) << text;
 
   // 2. The page as a picture: a screenshot that is mostly not background and has contrast.
   const fs::path shot = dir / "report.png";
-  const int screenshot =
-      runShell(concat("timeout 180 ", browser, " ", browserFlags(profile),
-                      "--window-size=1280,2400 --virtual-time-budget=10000 --screenshot=",
-                      shot.string(), " 'file://", (out / "report.html").string(), "' >>",
-                      (dir / "chromium.log").string(), " 2>&1"));
+  const int screenshot = runShell(
+      concat("timeout 180 ", browser, " ", browserFlags(profile),
+             "--window-size=1280,2400 --virtual-time-budget=10000 --screenshot=", shot.string(),
+             " 'file://", (out / "report.html").string(), "' >>", (dir / "chromium.log").string(),
+             " 2>&1"));
   ASSERT_EQ(screenshot, 0) << readText(dir / "chromium.log");
   ASSERT_TRUE(fs::exists(shot)) << readText(dir / "chromium.log");
   const RasterF r = readRasterF(shot, 1), g = readRasterF(shot, 2), b = readRasterF(shot, 3);
@@ -182,6 +183,56 @@ TEST(Report, AutzenRunWritesTheReportAndEveryQuicklook) {
   ASSERT_EQ(again.exitCode, 0) << again.err;
   EXPECT_NE(again.out.find("quicklooks up to date"), std::string::npos) << again.out;
   EXPECT_NE(readText(dir / "out" / "report.html").find("up to date"), std::string::npos);
+}
+
+std::size_t countOf(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
+TEST(Report, BatchReportMapsEveryTileByStatusAndShowsTheMosaic) {
+  test::TempDir dir;
+  const fs::path d = dir.path();
+  auto r = test::runLisar("synth -o " + (d / "city").string() + " --extent 100 --density 3");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  r = test::runLisar("batch --split-input " + (d / "city" / "cloud.las").string() +
+                     " --split 2 --split-align 10 -o " + (d / "tiles").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::string tiles;
+  std::istringstream lines(r.out);
+  for (std::string line; std::getline(lines, line);) tiles += " " + line;
+  // A fifth tile that cannot be read: its header promises more points than the file holds.
+  const std::string good = readText(d / "tiles" / "cloud_0_0.las");
+  std::ofstream(d / "corrupt.las", std::ios::binary) << good.substr(0, good.size() / 2);
+  tiles += " " + (d / "corrupt.las").string();
+  std::ofstream(d / "scene.json") << json{{"sensor", {{"speckle", false}}}}.dump();
+  const std::string batch =
+      "batch " + (d / "scene.json").string() + tiles + " -o " + (d / "b").string() + " --jobs 2";
+  r = test::runLisar(batch);
+  EXPECT_EQ(r.exitCode, 1) << r.out << r.err;  // the corrupt tile fails, the others finish
+  EXPECT_NE(r.out.find("report -> " + (d / "b" / "report.html").string()), std::string::npos)
+      << r.out;
+  std::string html = readText(d / "b" / "report.html");
+  EXPECT_EQ(test::checkWellFormed(html), "");
+  for (const std::string& f : test::referencedFiles(html))
+    EXPECT_TRUE(fs::exists(d / "b" / f)) << "missing " << f;
+  // The index map: the four cores green (ran); the corrupt tile has no core (empty extent) but
+  // is red in the table and the legend.
+  EXPECT_EQ(countOf(html, "fill=\"#1a9641\" fill-opacity=\"0.55\" stroke=\"#222\"><title>"), 4u);
+  EXPECT_NE(html.find("<td class=\"status-failed\">failed</td>"), std::string::npos);
+  for (const char* png :
+       {"mosaic/dtm.png", "mosaic/dsm.png", "mosaic/sigma_h.png", "mosaic/geocoded.png"}) {
+    EXPECT_TRUE(fs::exists(d / "b" / png)) << png;
+    EXPECT_NE(html.find(concat("src=\"", png, "\"")), std::string::npos) << png;
+  }
+  EXPECT_NE(html.find("src=\"mosaic/sar/quicklook.png\""), std::string::npos);
+  EXPECT_EQ(countOf(html, "/run/report.html\">"), 4u);  // each finished tile's own report
+  // Again: the four are skipped as up to date.
+  r = test::runLisar(batch);
+  html = readText(d / "b" / "report.html");
+  EXPECT_EQ(countOf(html, "fill=\"#2c7bb6\" fill-opacity=\"0.55\" stroke=\"#222\"><title>"), 4u);
+  EXPECT_EQ(countOf(html, "<td>skipped (up to date)</td>"), 4u);
 }
 
 }  // namespace

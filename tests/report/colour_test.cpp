@@ -1,9 +1,10 @@
 // Colour scales: the stops, the axes, the categories and the catalogue that picks them.
+#include "lisar/report/colour.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "lisar/report/colour.hpp"
 #include "lisar/report/quicklook.hpp"
 
 namespace lisar::report {
@@ -56,7 +57,7 @@ TEST(ColourScale, ClassesAreTheSameFourColoursInEveryBandAndZeroIsTransparent) {
   for (int v = 1; v <= 4; ++v) ASSERT_TRUE(s.colourOf(v, 0, 0)) << v;
   for (int a = 1; a <= 4; ++a)
     for (int b = a + 1; b <= 4; ++b) EXPECT_NE(*s.colourOf(a, 0, 0), *s.colourOf(b, 0, 0));
-  EXPECT_FALSE(s.colourOf(0, 0, 0));  // no estimate
+  EXPECT_FALSE(s.colourOf(0, 0, 0));                           // no estimate
   EXPECT_FALSE(colourScale("materials").colourOf(255, 0, 0));  // material nodata
   EXPECT_EQ(colourScale("materials").categories.size(), 5u);
 }

@@ -1,5 +1,7 @@
 // The report's building blocks: escaping, legends, class shares, scene sources, the tile map, and
 // a whole run page checked as well-formed with every reference present.
+#include "lisar/report/html.hpp"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -8,7 +10,6 @@
 #include "html_check.hpp"
 #include "lisar/core/atomic_file.hpp"
 #include "lisar/core/raster.hpp"
-#include "lisar/report/html.hpp"
 #include "lisar/report/report.hpp"
 #include "test_support.hpp"
 
@@ -69,12 +70,14 @@ TEST(ClassShares, CountEveryCellOnceAndSumToOne) {
   EXPECT_DOUBLE_EQ(shares[2], 0.3);
   EXPECT_DOUBLE_EQ(shares[3], 0.2);
   EXPECT_DOUBLE_EQ(shares[4], 0.0);
-  writeFileAtomic(dir / "materials.json",
-                  json{{"incidence_deg", 35},
-                       {"noise_floor_m", 0.05},
-                       {"bands", {{{"band", "X"}, {"wavelength_m", 0.031},
-                                   {"smooth_below_m", 0.0012}, {"rough_above_m", 0.0047}}}}}
-                      .dump());
+  writeFileAtomic(dir / "materials.json", json{{"incidence_deg", 35},
+                                               {"noise_floor_m", 0.05},
+                                               {"bands",
+                                                {{{"band", "X"},
+                                                  {"wavelength_m", 0.031},
+                                                  {"smooth_below_m", 0.0012},
+                                                  {"rough_above_m", 0.0047}}}}}
+                                              .dump());
   const std::string table = classShareTable(dir.path());
   EXPECT_EQ(test::checkWellFormed(table), "");
   EXPECT_NE(table.find("<td class=\"num\">40.0</td><td class=\"num\">30.0</td><td "
@@ -141,7 +144,6 @@ TEST(RunReport, PageIsWellFormedAndEveryReferenceExists) {
   EXPECT_NE(html.find("8 x 6 cells &lt;TIN&gt;"), std::string::npos);
   EXPECT_NE(html.find("src=\"dtm.png\""), std::string::npos);
   EXPECT_NE(html.find("No radar image."), std::string::npos);
-  EXPECT_EQ(html.find("http://www.w3.org/2000/svg\"") == std::string::npos, false);
   // Nothing from the network: the only URL is the SVG namespace.
   std::size_t urls = 0, svgNamespaces = 0;
   for (std::size_t p = html.find("http"); p != std::string::npos; p = html.find("http", p + 1))

@@ -1,12 +1,13 @@
 // Quicklooks: the hillshade against its closed form, north up, nodata transparent, the overlays,
 // the PNG bytes and the index of a folder.
+#include "lisar/report/quicklook.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 
 #include "lisar/core/raster.hpp"
-#include "lisar/report/quicklook.hpp"
 #include "test_support.hpp"
 
 namespace lisar::report {
@@ -22,8 +23,8 @@ RasterF plane(int cols, int rows, double cell, F f, bool southUp = false) {
                         : GeoTransform::northUp(0, rows * cell, cell);
   for (int row = 0; row < rows; ++row)
     for (int col = 0; col < cols; ++col)
-      r.at(col, row) = float(f(r.transform.worldX(col + 0.5, row + 0.5),
-                               r.transform.worldY(col + 0.5, row + 0.5)));
+      r.at(col, row) = float(
+          f(r.transform.worldX(col + 0.5, row + 0.5), r.transform.worldY(col + 0.5, row + 0.5)));
   return r;
 }
 
@@ -36,31 +37,38 @@ double expectedShade(double p, double q) {
 
 TEST(Hillshade, PlanesMatchTheirClosedFormForEitherRowOrder) {
   for (bool southUp : {false, true}) {
-    const auto flat = hillshade(plane(5, 4, 2.0, [](double, double) { return 7.0; }, southUp));
+    const auto flat = hillshade(plane(
+        5, 4, 2.0, [](double, double) { return 7.0; }, southUp));
     for (float v : flat) EXPECT_NEAR(v, std::sqrt(0.5), 1e-6);
     // Rising to the east: facing west, towards the north-west sun.
-    const auto east = hillshade(plane(5, 4, 2.0, [](double x, double) { return x; }, southUp));
+    const auto east = hillshade(plane(
+        5, 4, 2.0, [](double x, double) { return x; }, southUp));
     for (float v : east) EXPECT_NEAR(v, (0.5 + std::sqrt(0.5)) / std::sqrt(2.0), 1e-6);
     // Rising to the north: facing south, away from the sun.
-    const auto north = hillshade(plane(5, 4, 2.0, [](double, double y) { return y; }, southUp));
+    const auto north = hillshade(plane(
+        5, 4, 2.0, [](double, double y) { return y; }, southUp));
     for (float v : north) EXPECT_NEAR(v, (-0.5 + std::sqrt(0.5)) / std::sqrt(2.0), 1e-6);
-    const auto both = hillshade(plane(5, 4, 0.5, [](double x, double y) { return 2 * x - y; }, southUp));
+    const auto both = hillshade(plane(
+        5, 4, 0.5, [](double x, double y) { return 2 * x - y; }, southUp));
     for (float v : both) EXPECT_NEAR(v, expectedShade(2, -1), 1e-6) << southUp;
   }
 }
 
 TEST(Hillshade, NodataStaysNodataAndItsNeighboursUseOneSidedDifferences) {
-  RasterF r = plane(4, 3, 1.0, [](double x, double) { return 3 * x; });
-  r.at(1, 1) = kNan;
+  RasterF r = plane(5, 3, 1.0, [](double x, double) { return 3 * x; });
+  r.at(2, 1) = kNan;
   const auto shade = hillshade(r);
-  EXPECT_TRUE(std::isnan(shade[1 * 4 + 1]));
+  EXPECT_TRUE(std::isnan(shade[1 * 5 + 2]));
   for (std::size_t i = 0; i < shade.size(); ++i)
-    if (i != 5) EXPECT_NEAR(shade[i], expectedShade(3, 0), 1e-6) << i;
+    if (i != 7) {
+      EXPECT_NEAR(shade[i], expectedShade(3, 0), 1e-6) << i;
+    }
 }
 
 TEST(Quicklook, NorthIsTheTopRowAndNodataIsTransparent) {
   // Heights 0 (south row) .. 2 (north row), stored south-up; one cell without a value.
-  RasterF r = plane(3, 3, 1.0, [](double, double y) { return std::floor(y); }, true);
+  RasterF r = plane(
+      3, 3, 1.0, [](double, double y) { return std::floor(y); }, true);
   r.at(0, 0) = kNan;  // the south-west cell
   double lo = 0, hi = 0;
   const RgbaImage img = renderQuicklook({r}, {QuicklookStyle::Scalar, "stretched", ""}, &lo, &hi);

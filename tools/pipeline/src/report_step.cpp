@@ -1,6 +1,10 @@
 #include "lisar/pipeline/report_step.hpp"
 
+#include <cstdio>
+
+#include "lisar/core/atomic_file.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/core/json_options.hpp"
 #include "lisar/core/raster.hpp"
 #include "lisar/report/quicklook.hpp"
 #include "lisar/report/report.hpp"
@@ -33,7 +37,30 @@ fs::path writeRunReport(const fs::path& out, const nlohmann::json& scene,
   r.userScene = userScene;
   r.defaults = defaultScene();
   r.qualityLog = qualityLog;
-  for (const StageSummary& s : stages) r.stages.push_back({s.name, s.status, s.note, s.seconds, s.outputs});
+  // A stage that is up to date has no note of its own: the report shows the result and time of
+  // the run that made its outputs (kept in .lisar/results.json).
+  const fs::path resultsFile = out / ".lisar" / "results.json";
+  nlohmann::json results = nlohmann::json::object();
+  if (fs::exists(resultsFile)) {
+    try {
+      results = readJsonFile(resultsFile.string());
+    } catch (const Error&) {
+      results = nlohmann::json::object();  // a damaged record only loses the old notes
+    }
+  }
+  for (const StageSummary& s : stages) {
+    report::StageRow row{s.name, s.status, s.note, s.seconds, s.outputs};
+    if (s.status == "ran") {
+      results[s.name] = {{"note", s.note}, {"seconds", s.seconds}};
+    } else if (results.contains(s.name) && results[s.name].is_object()) {
+      char took[32];
+      std::snprintf(took, sizeof took, " (%.2f s when it ran)",
+                    results[s.name].value("seconds", 0.0));
+      row.note = results[s.name].value("note", std::string()) + took;
+    }
+    r.stages.push_back(row);
+  }
+  writeFileAtomic(resultsFile, results.dump(2) + "\n");
   return report::writeRunReport(r);
 }
 

@@ -30,9 +30,9 @@ struct ColourScale {
   std::string id;
   std::string title;  // legend heading, with the unit
   ScaleKind kind = ScaleKind::Linear;
-  double min = 0, max = 1;        // fixed limits (continuous scales)
-  bool limitsFromData = false;    // 1st-99th percentile of the raster instead of min/max
-  std::vector<Rgb> stops;         // evenly spaced along the axis, first at min, last at max
+  double min = 0, max = 1;      // fixed limits (continuous scales)
+  bool limitsFromData = false;  // 1st-99th percentile of the raster instead of min/max
+  std::vector<Rgb> stops;       // evenly spaced along the axis, first at min, last at max
   std::vector<Category> categories;
   std::string note;  // how the limits were chosen (shown under the legend)
 
