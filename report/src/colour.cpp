@@ -226,7 +226,7 @@ std::string hex(const Rgb& c) {
 
 std::string tickLabel(double value) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g", value);
+  std::snprintf(buf, sizeof buf, "%.6g", value);
   return buf;
 }
 

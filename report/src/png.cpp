@@ -15,6 +15,7 @@ void writeRgbaPng(const std::filesystem::path& path, const RgbaImage& image) {
   png.width = static_cast<png_uint_32>(image.width);
   png.height = static_cast<png_uint_32>(image.height);
   png.format = PNG_FORMAT_RGBA;
+  png.flags = PNG_IMAGE_FLAG_FAST;  // quicklooks are small: speed over the last bytes of size
   if (!png_image_write_to_file(&png, out.tempPath().c_str(), 0, image.rgba.data(), image.width * 4,
                                nullptr))
     throw Error(concat(path.string(), ": cannot write PNG: ", png.message));

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <tuple>
 
 #include "lisar/core/atomic_file.hpp"
 #include "lisar/core/error.hpp"
@@ -21,23 +23,30 @@ bool startsWith(const std::string& s, const std::string& prefix) {
 
 QuicklookRecipe recipeFor(const fs::path& raster) {
   const std::string stem = raster.stem().string();
+  // Band maps follow the bands' order (X, C, S, L, P), each band's classes before its materials.
+  auto bandRank = [](const std::string& band) {
+    const auto at = std::string("XCSLP").find(band);
+    return band.size() == 1 && at != std::string::npos ? int(at) : 5;
+  };
   using S = QuicklookStyle;
-  if (stem == "dtm") return {S::TintedHillshade, "height", "terrain model (DTM)"};
-  if (stem == "dsm") return {S::TintedHillshade, "height", "surface model (DSM)"};
-  if (stem == "sigma_h") return {S::Scalar, "sigma_h", "RMS height sigma_h"};
-  if (stem == "sigma_h_robust") return {S::Scalar, "sigma_h", "robust RMS height (MAD)"};
-  if (stem == "multi_return_share") return {S::Scalar, "share", "multi-return share"};
-  if (stem == "first_last_mean") return {S::Scalar, "first_last", "first - last return, mean"};
-  if (stem == "first_last_max") return {S::Scalar, "first_last", "first - last return, max"};
-  if (stem == "canopy_height") return {S::Scalar, "canopy_height", "canopy height"};
-  if (stem == "point_count") return {S::Scalar, "point_count", "points per region"};
-  if (startsWith(stem, "class_"))
-    return {S::Categorical, "classes", "roughness classes, " + stem.substr(6) + " band"};
-  if (startsWith(stem, "material_"))
-    return {S::Categorical, "materials", "materials, " + stem.substr(9) + " band"};
+  if (stem == "dtm") return {S::TintedHillshade, "height", "terrain model (DTM)", 0};
+  if (stem == "dsm") return {S::TintedHillshade, "height", "surface model (DSM)", 1};
   if (stem == "geocoded")
-    return {S::Backscatter, "backscatter_db", "geocoded backscatter with layover and shadow"};
-  return {S::Scalar, "stretched", stem};
+    return {S::Backscatter, "backscatter_db", "geocoded backscatter with layover and shadow", 2};
+  if (stem == "sigma_h") return {S::Scalar, "sigma_h", "RMS height sigma_h", 3};
+  if (stem == "sigma_h_robust") return {S::Scalar, "sigma_h", "robust RMS height (MAD)", 4};
+  if (startsWith(stem, "class_"))
+    return {S::Categorical, "classes", "roughness classes, " + stem.substr(6) + " band",
+            10 + 2 * bandRank(stem.substr(6))};
+  if (startsWith(stem, "material_"))
+    return {S::Categorical, "materials", "materials, " + stem.substr(9) + " band",
+            11 + 2 * bandRank(stem.substr(9))};
+  if (stem == "multi_return_share") return {S::Scalar, "share", "multi-return share", 30};
+  if (stem == "first_last_mean") return {S::Scalar, "first_last", "first - last return, mean", 31};
+  if (stem == "first_last_max") return {S::Scalar, "first_last", "first - last return, max", 32};
+  if (stem == "canopy_height") return {S::Scalar, "canopy_height", "canopy height", 33};
+  if (stem == "point_count") return {S::Scalar, "point_count", "points per region", 34};
+  return {S::Scalar, "stretched", stem, 100};
 }
 
 std::vector<float> hillshade(const RasterF& h) {
@@ -210,7 +219,17 @@ QuicklookEntry writeQuicklook(const fs::path& raster, const fs::path& root) {
 std::vector<QuicklookEntry> writeQuicklooks(const fs::path& dir) {
   std::vector<QuicklookEntry> entries;
   nlohmann::json index = nlohmann::json::array();
-  for (const fs::path& raster : mapRasters(dir)) {
+  std::vector<fs::path> rasters = mapRasters(dir);
+  // Report order: the run's own maps by recipe rank, those of subfolders such as synth/truth/
+  // after them (a map two folders deep is reference material, not a product).
+  auto key = [&](const fs::path& p) {
+    const fs::path relative = p.lexically_relative(dir);
+    const auto depth = std::distance(relative.begin(), relative.end());
+    return std::tuple(depth > 2, recipeFor(p).rank, p);
+  };
+  std::stable_sort(rasters.begin(), rasters.end(),
+                   [&](const fs::path& a, const fs::path& b) { return key(a) < key(b); });
+  for (const fs::path& raster : rasters) {
     entries.push_back(writeQuicklook(raster, dir));
     index.push_back(entries.back().toJson());
   }

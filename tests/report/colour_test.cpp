@@ -70,6 +70,23 @@ TEST(ColourScale, CatalogueGivesEveryMapItsScale) {
   EXPECT_EQ(recipeFor("roughness/material_L.tif").scale, "materials");
   EXPECT_EQ(recipeFor("products/geocoded.tif").style, QuicklookStyle::Backscatter);
   EXPECT_EQ(recipeFor("synth/truth/whatever.tif").scale, "stretched");
+  // The report's order: terrain, backscatter, sigma_h, then per band (X, C, S, L, P) its classes
+  // and materials, then the other roughness maps, unknown maps last.
+  const char* order[] = {"dtm.tif",
+                         "dsm.tif",
+                         "geocoded.tif",
+                         "sigma_h.tif",
+                         "class_X.tif",
+                         "material_X.tif",
+                         "class_C.tif",
+                         "material_C.tif",
+                         "class_P.tif",
+                         "material_P.tif",
+                         "multi_return_share.tif",
+                         "point_count.tif",
+                         "regions.tif"};
+  for (std::size_t i = 1; i < std::size(order); ++i)
+    EXPECT_LT(recipeFor(order[i - 1]).rank, recipeFor(order[i]).rank) << order[i];
   for (const ColourScale& s : colourScales()) {
     if (s.kind == ScaleKind::Categorical) continue;
     EXPECT_GE(s.stops.size(), 2u) << s.id;

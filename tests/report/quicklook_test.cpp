@@ -150,11 +150,14 @@ TEST(Quicklook, FolderIndexCoversEveryMapAndSkipsHiddenFolders) {
   RasterF dtm = plane(6, 4, 1.0, [](double x, double y) { return 100 + x + y; });
   writeGeoTiff(dir / "dtm.tif", dtm);
   writeGeoTiff(dir / ".lisar" / "hidden.tif", dtm);
+  std::filesystem::create_directories(dir / "synth" / "truth");
+  writeGeoTiff(dir / "synth" / "truth" / "dtm.tif", dtm);  // reference maps come last
   Raster<std::uint8_t> cls(2, 2, 2);
   cls.transform = GeoTransform::northUp(0, 20, 10);
   writeGeoTiff(dir / "roughness" / "class_X.tif", cls);
   const auto entries = writeQuicklooks(dir.path());
-  ASSERT_EQ(entries.size(), 2u);
+  ASSERT_EQ(entries.size(), 3u);
+  EXPECT_EQ(entries[2].png, "synth/truth/dtm.png");
   EXPECT_EQ(entries[0].raster, "dtm.tif");
   EXPECT_EQ(entries[0].png, "dtm.png");
   EXPECT_EQ(entries[1].png, "roughness/class_X.png");
@@ -164,7 +167,7 @@ TEST(Quicklook, FolderIndexCoversEveryMapAndSkipsHiddenFolders) {
   const RasterF png = readRasterF(dir / "roughness" / "class_X.png", 1);
   EXPECT_EQ(png.values[0], colourScale("classes").colourOf(2, 0, 0)->r);
   const auto index = readQuicklookIndex(dir.path());
-  ASSERT_EQ(index.size(), 2u);
+  ASSERT_EQ(index.size(), 3u);
   EXPECT_EQ(index[0].toJson(), entries[0].toJson());
   EXPECT_EQ(index[1].toJson(), entries[1].toJson());
 }

@@ -978,8 +978,8 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   chain.finish();
   const auto reportStart = std::chrono::steady_clock::now();
   const fs::path report = writeRunReport(c.out, c.scene, userScene, summaries, qualityLog);
-  std::fprintf(stderr, "lisar run: report -> %s (%.2f s)\n", report.c_str(),
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - reportStart).count());
+  const std::chrono::duration<double> reportTime = std::chrono::steady_clock::now() - reportStart;
+  std::fprintf(stderr, "lisar run: report -> %s (%.2f s)\n", report.c_str(), reportTime.count());
   return summaries;
 }
 

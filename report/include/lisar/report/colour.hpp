@@ -62,7 +62,7 @@ const Overlay& shadowOverlay();
 
 // "#rrggbb".
 std::string hex(const Rgb& c);
-// A tick label: shortest of %g with up to 4 significant digits.
+// A tick label: %g with up to 6 significant digits (10000, not 1e+04).
 std::string tickLabel(double value);
 
 }  // namespace lisar::report

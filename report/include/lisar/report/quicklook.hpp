@@ -32,6 +32,7 @@ struct QuicklookRecipe {
   QuicklookStyle style = QuicklookStyle::Scalar;
   std::string scale;  // colour scale id
   std::string title;  // what the map shows
+  int rank = 100;     // place in the report: terrain, backscatter, roughness, the rest
 };
 // The catalogue: dtm/dsm, sigma_h(_robust), multi_return_share, first_last_*, canopy_height,
 // point_count, class_<band>, material_<band>, geocoded; any other raster is "stretched".
@@ -67,7 +68,7 @@ std::filesystem::path quicklookPath(const std::filesystem::path& raster);
 QuicklookEntry writeQuicklook(const std::filesystem::path& raster,
                               const std::filesystem::path& root);
 // The quicklook of every map raster under dir and their index, dir/quicklooks.json. Returns
-// the entries (the order of mapRasters).
+// the entries in the report's order: recipe rank, maps deeper than one subfolder last.
 std::vector<QuicklookEntry> writeQuicklooks(const std::filesystem::path& dir);
 std::vector<QuicklookEntry> readQuicklookIndex(const std::filesystem::path& dir);
 
