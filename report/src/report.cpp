@@ -150,10 +150,15 @@ fs::path writeRunReport(const RunReport& r) {
   b << "<p>input <code>" << escapeHtml(input) << "</code>, output <code>"
     << escapeHtml(r.out.string())
     << "</code>. Every picture and link is a file of this folder; "
-       "the page needs no network.</p>\n";
-  b << "<h2 id=\"stages\">Stages</h2>\n" << stageTable(r.stages, r.out);
-  b << "<h2 id=\"quality\">Quality decisions</h2>\n"
-    << qualitySection(r.out, r.scene, r.qualityLog);
+       "the page needs no network.</p>\n<p>";
+  const char* sections[][2] = {
+      {"radar", "radar image"}, {"maps", "maps"},   {"classes", "classes"}, {"stages", "stages"},
+      {"quality", "quality"},   {"scene", "scene"}, {"files", "files"}};
+  for (const auto& [id, label] : sections)
+    b << "<a href=\"#" << id << "\">" << label << "</a>"
+      << (std::string(id) == "files" ? "" : " &#183; ");
+  b << "</p>\n";
+  // Pictures first (people look, then read), numbers after.
   b << "<h2 id=\"radar\">Radar image</h2>\n" << radarSection(r.out, "");
   const std::vector<QuicklookEntry> quicklooks = readQuicklookIndex(r.out);
   b << "<h2 id=\"maps\">Maps</h2>\n<p>North up; transparent (checkered) cells have no value.</p>\n"
@@ -161,6 +166,9 @@ fs::path writeRunReport(const RunReport& r) {
   b << "<h2 id=\"classes\">Roughness classes per band</h2>\n";
   const std::string classes = classShareTable(r.out / "roughness");
   b << (classes.empty() ? "<p>No roughness classes.</p>\n" : classes);
+  b << "<h2 id=\"stages\">Stages</h2>\n" << stageTable(r.stages, r.out);
+  b << "<h2 id=\"quality\">Quality decisions</h2>\n"
+    << qualitySection(r.out, r.scene, r.qualityLog);
   b << "<h2 id=\"scene\">Scene as run</h2>\n<p><span class=\"tag default\">default</span> the "
        "default value, <span class=\"tag scene\">scene</span> set by the scene file, <span "
        "class=\"tag preset\">preset</span> set by the quality preset or target.</p>\n"
