@@ -229,6 +229,7 @@ int main(int argc, char** argv) {
     const auto summaries = lisar::pipeline::runScene(scene, work, options);
     double total = 0;
     for (const auto& s : summaries) {
+      if (s.name == "quicklooks") continue;  // pictures for the report, not the knobs' cost
       if (s.status == "ran") stageTime[s.name] = s.seconds;
       total += stageTime[s.name];
     }

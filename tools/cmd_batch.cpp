@@ -70,7 +70,9 @@ lisar::tools::Action setup(CLI::App& sub) {
   auto o = std::make_shared<Opts>();
   sub.add_option("scene", o->scene, "Scene file (JSON) of lisar run; input and output are set per tile");
   sub.add_option("tiles", o->tiles, "LAS tiles (adjacent, same CRS)");
-  sub.add_option("-o,--output", o->out, "Output folder (plan, tiles/, mosaic/, slurm/)")->required();
+  sub.add_option("-o,--output", o->out,
+                 "Output folder (plan, tiles/, mosaic/, slurm/, report.html)")
+      ->required();
   sub.add_option("--jobs,-j", o->jobs, "Worker processes (default 1)")->check(CLI::PositiveNumber);
   sub.add_option("--tile-index", o->tileIndex,
                  "Process only this tile of DIR's plan (what each worker and Slurm task runs)")

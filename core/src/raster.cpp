@@ -106,7 +106,7 @@ template void writeGeoTiff<std::int32_t>(const std::filesystem::path&, const std
 template void writeGeoTiff<std::uint8_t>(const std::filesystem::path&, const std::vector<const Raster<std::uint8_t>*>&, const std::vector<std::string>&);
 template void writeGeoTiff<std::uint16_t>(const std::filesystem::path&, const std::vector<const Raster<std::uint16_t>*>&, const std::vector<std::string>&);
 
-RasterF readRasterF(const std::filesystem::path& path, int band) {
+RasterF readRasterF(const std::filesystem::path& path, int band, bool readCrs) {
   registerGdal();
   GDALDataset* ds = static_cast<GDALDataset*>(GDALOpen(path.c_str(), GA_ReadOnly));
   if (!ds) throw Error(concat(path.string(), ": cannot open raster: ", CPLGetLastErrorMsg()));
@@ -119,7 +119,8 @@ RasterF readRasterF(const std::filesystem::path& path, int band) {
   RasterF raster(ds->GetRasterXSize(), ds->GetRasterYSize());
   double gt[6];
   if (ds->GetGeoTransform(gt) == CE_None) std::copy(gt, gt + 6, raster.transform.t.begin());
-  if (const char* wkt = ds->GetProjectionRef(); wkt && *wkt) raster.crsWkt = wkt;
+  if (const char* wkt = readCrs ? ds->GetProjectionRef() : nullptr; wkt && *wkt)
+    raster.crsWkt = wkt;
   GDALRasterBand* rb = ds->GetRasterBand(band);
   int hasNodata = 0;
   const double nodata = rb->GetNoDataValue(&hasNodata);

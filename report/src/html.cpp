@@ -229,7 +229,7 @@ std::string radarFigure(const std::string& pngHref, const nlohmann::json& metada
 }
 
 std::vector<double> classShares(const fs::path& classRaster) {
-  const RasterF classes = readRasterF(classRaster);
+  const RasterF classes = readRasterF(classRaster, 1, false);
   std::vector<double> shares(5, 0.0);
   for (float v : classes.values) {
     const int k = classes.isNodata(v) ? 0 : int(v);

@@ -198,10 +198,10 @@ fs::path quicklookPath(const fs::path& raster) {
 
 QuicklookEntry writeQuicklook(const fs::path& raster, const fs::path& root) {
   const QuicklookRecipe recipe = recipeFor(raster);
-  std::vector<RasterF> bands{readRasterF(raster)};
+  std::vector<RasterF> bands{readRasterF(raster, 1, false)};
   if (recipe.style == QuicklookStyle::Backscatter) {
-    bands.push_back(readRasterF(raster, 2));
-    bands.push_back(readRasterF(raster, 3));
+    bands.push_back(readRasterF(raster, 2, false));
+    bands.push_back(readRasterF(raster, 3, false));
   }
   QuicklookEntry e;
   const RgbaImage image = renderQuicklook(bands, recipe, &e.lo, &e.hi);

@@ -143,6 +143,21 @@ TEST(Quicklook, PngHoldsTheExactRgbaBytes) {
   }
 }
 
+TEST(Quicklook, RasterReadWithoutItsCrsKeepsValuesTransformAndNodata) {
+  test::TempDir dir;
+  RasterF r = plane(3, 2, 2.0, [](double x, double y) { return x + 10 * y; });
+  r.crsWkt = "EPSG:32632";
+  r.nodata = -9999;
+  r.at(1, 1) = -9999;
+  writeGeoTiff(dir / "a.tif", r);
+  const RasterF with = readRasterF(dir / "a.tif"), without = readRasterF(dir / "a.tif", 1, false);
+  EXPECT_FALSE(with.crsWkt.empty());
+  EXPECT_TRUE(without.crsWkt.empty());
+  EXPECT_EQ(without.values, with.values);
+  EXPECT_EQ(without.transform.t, with.transform.t);
+  EXPECT_EQ(without.nodata, with.nodata);
+}
+
 TEST(Quicklook, FolderIndexCoversEveryMapAndSkipsHiddenFolders) {
   test::TempDir dir;
   std::filesystem::create_directories(dir / "roughness");

@@ -66,8 +66,10 @@ void writeGeoTiff(const std::filesystem::path& path, const Raster<T>& raster) {
   writeGeoTiff<T>(path, std::vector<const Raster<T>*>{&raster});
 }
 
-// Reads band `band` (1-based) of any GDAL raster (GeoTIFF, PNG, EXR...) as float32.
-RasterF readRasterF(const std::filesystem::path& path, int band = 1);
+// Reads band `band` (1-based) of any GDAL raster (GeoTIFF, PNG, EXR...) as float32. Without
+// readCrs crsWkt stays empty: turning GeoTIFF keys into WKT costs ~5 ms a file (PROJ), more than
+// reading a small raster (the quicklooks need no CRS).
+RasterF readRasterF(const std::filesystem::path& path, int band = 1, bool readCrs = true);
 
 // Multi-layer float32 OpenEXR (one channel per layer, all of one size), written atomically.
 struct ExrLayer {
