@@ -812,9 +812,7 @@ class QuicklookStage final : public Stage {
   const char* name() const override { return "quicklooks"; }
   const char* description() const override { return "PNG quicklook of every map, with legends"; }
   std::vector<fs::path> inputs(const Context& c) const override { return quicklookInputs(c.out); }
-  std::vector<fs::path> outputs(const Context& c) const override {
-    return quicklookOutputs(c.out);
-  }
+  std::vector<fs::path> outputs(const Context& c) const override { return quicklookOutputs(c.out); }
   json options(const Context&) const override { return json::object(); }
   std::string run(Context& c) override { return writeRunQuicklooks(c.out); }
 };
