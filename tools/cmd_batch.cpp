@@ -13,6 +13,7 @@
 #include "lisar/core/json_options.hpp"
 #include "lisar/core/output_lock.hpp"
 #include "lisar/pipeline/batch.hpp"
+#include "lisar/pipeline/report_step.hpp"
 
 namespace {
 
@@ -70,7 +71,9 @@ lisar::tools::Action setup(CLI::App& sub) {
   auto o = std::make_shared<Opts>();
   sub.add_option("scene", o->scene, "Scene file (JSON) of lisar run; input and output are set per tile");
   sub.add_option("tiles", o->tiles, "LAS tiles (adjacent, same CRS)");
-  sub.add_option("-o,--output", o->out, "Output folder (plan, tiles/, mosaic/, slurm/)")->required();
+  sub.add_option("-o,--output", o->out,
+                 "Output folder (plan, tiles/, mosaic/, slurm/, report.html)")
+      ->required();
   sub.add_option("--jobs,-j", o->jobs, "Worker processes (default 1)")->check(CLI::PositiveNumber);
   sub.add_option("--tile-index", o->tileIndex,
                  "Process only this tile of DIR's plan (what each worker and Slurm task runs)")
@@ -108,6 +111,7 @@ lisar::tools::Action setup(CLI::App& sub) {
       std::size_t missing = 0;
       for (std::size_t i = 0; i < plan.tiles.size(); ++i) missing += !tileDone(plan, i);
       for (const auto& f : mosaicTiles(plan)) std::printf("%s\n", f.c_str());
+      std::printf("report -> %s\n", writeBatchReport(plan, {}, 0).c_str());
       if (missing) std::fprintf(stderr, "batch: %zu tiles not done: mosaic incomplete\n", missing);
       return missing ? 1 : 0;
     }
@@ -138,6 +142,7 @@ lisar::tools::Action setup(CLI::App& sub) {
     lisar::writeFileAtomic(plan.outDir / "summary.json", summaryJson(results, seconds).dump(2));
     std::printf("%s", formatSummary(results, seconds).c_str());
     for (const auto& f : mosaics) std::printf("mosaic -> %s\n", f.c_str());
+    std::printf("report -> %s\n", writeBatchReport(plan, results, seconds).c_str());
     return failed ? 1 : 0;
   };
 }
