@@ -87,12 +87,12 @@ std::vector<std::string> debris(const fs::path& dir) {
   return bad;
 }
 
-// A 600 KB tmpfs under a temporary folder, unmounted at the end.
+// A small tmpfs (600 KB unless told) under a temporary folder, unmounted at the end.
 class SmallDisk {
  public:
-  SmallDisk() : root_(dir_ / "small") {
+  explicit SmallDisk(const std::string& size = "600k") : root_(dir_ / "small") {
     fs::create_directories(root_);
-    mounted_ = ::mount("tmpfs", root_.c_str(), "tmpfs", 0, "size=600k") == 0;
+    mounted_ = ::mount("tmpfs", root_.c_str(), "tmpfs", 0, ("size=" + size).c_str()) == 0;
     if (!mounted_) why_ = std::strerror(errno);
   }
   ~SmallDisk() {
@@ -121,10 +121,11 @@ class SmallDisk {
   std::string why_;
 };
 
-#define LISAR_REQUIRE_SMALL_DISK(disk) \
-  SmallDisk disk;                      \
-  if (!disk.mounted())                 \
+#define LISAR_REQUIRE_SMALL_DISK_OF(disk, size) \
+  SmallDisk disk(size);                         \
+  if (!disk.mounted())                          \
   GTEST_SKIP() << "cannot mount a tmpfs (" << disk.why() << "): the full-disk test needs root"
+#define LISAR_REQUIRE_SMALL_DISK(disk) LISAR_REQUIRE_SMALL_DISK_OF(disk, "600k")
 
 // The shared inputs: a small synthetic city and its ground, DTM, normalized cloud and mesh.
 struct Inputs {
@@ -250,10 +251,11 @@ TEST(Faults, Case1FullDiskEveryOutputKindFailsNamingTheFile) {
 }
 
 TEST(Faults, Case1FullDiskRunNeverStampsAFailedStage) {
-  LISAR_REQUIRE_SMALL_DISK(disk);
+  // 4 MB: the whole chain with its quicklooks and report fits once.
+  LISAR_REQUIRE_SMALL_DISK_OF(disk, "4m");
   test::TempDir dir;
   const fs::path out = disk.path() / "run";
-  // The input on the normal disk (3600 points): the whole chain fits on the 600 KB disk once.
+  // The input on the normal disk (3600 points): the whole chain fits on the small disk once.
   writeLas(dir / "in.las", flatGround(513000, 5403000, 60));
   json scene = {{"output", out.string()},
                 {"input", (dir / "in.las").string()},
