@@ -107,9 +107,7 @@ CloudSummary summarizePointCloud(const std::filesystem::path& path, const ReadOp
   CloudSummary s;
   s.path = path;
   Accumulator acc{s};
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (ext != ".laz" && startsWithLasf(path)) {
+  if (startsWithLasf(path)) {
     LasHeaderInfo header = readLasHeader(path, options);
     acc.header = &header;
     bool crsSeen = false;
@@ -120,7 +118,7 @@ CloudSummary summarizePointCloud(const std::filesystem::path& path, const ReadOp
       }
       acc.add(chunk);
     }, options, &header);
-    s.format = "LAS";
+    s.format = header.compressor ? "LAZ" : "LAS";
     s.crsSource = header.crsSource;
     if (!crsSeen) {  // no points: the CRS still comes from the header records
       s.crs = readPointCloud(path, options).crs;

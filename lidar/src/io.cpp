@@ -54,7 +54,8 @@ Format detect(const std::filesystem::path& path) {
 
 bool isLasFile(const std::filesystem::path& path) {
   try {
-    return detect(path) == Format::Las;
+    const Format f = detect(path);
+    return f == Format::Las || f == Format::Laz;
   } catch (const Error&) {
     return false;
   }
@@ -64,12 +65,8 @@ PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& 
   const Format format = detect(path);
   switch (format) {
     case Format::Las:
+    case Format::Laz:  // the reader tells LAZ from LAS by the header
       return las::readLasFile(path, options);
-    case Format::Laz:
-      throw Error(concat(path.string(),
-                         ": this is a LAZ file (compressed LAS); lisar reads only uncompressed "
-                         "LAS. Decompress it first with `laszip -i in.laz -o out.las` or "
-                         "`pdal translate in.laz out.las`"));
     case Format::Pcd:
     case Format::Ply: {
       PointCloud cloud = format == Format::Pcd ? pclio::readPcd(path) : pclio::readPly(path);

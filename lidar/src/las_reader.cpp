@@ -7,8 +7,10 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <optional>
 
 #include "las_format.hpp"
+#include "laz/laz_source.hpp"
 #include "lisar/core/error.hpp"
 
 namespace lisar {
@@ -55,7 +57,8 @@ constexpr std::size_t kBlockPoints = 1 << 16;
 
 class LasReader {
  public:
-  LasReader(const std::filesystem::path& path, const ReadOptions& options) : path_(path) {
+  LasReader(const std::filesystem::path& path, const ReadOptions& options)
+      : path_(path), threads_(options.threads) {
     file_.reset(std::fopen(path.c_str(), "rb"));
     if (!file_) throw Error(concat(path_.string(), ": cannot open file for reading"));
     if (std::fseek(file_.get(), 0, SEEK_END) != 0)
@@ -67,6 +70,7 @@ class LasReader {
     parseRecords();
     crs_ = las::crsFromLasRecords(path_, records_, info_.versionMinor, options, &info_.crsSource);
     parseExtraBytes();
+    if (compressed_) openLaz();
     seekTo(info_.offsetToPoints);
   }
 
@@ -102,21 +106,30 @@ class LasReader {
 
   // Decodes the next n points into cloud[dst, dst + n).
   void readPoints(std::size_t n, PointCloud& cloud, std::size_t dst) {
-    const std::size_t recordLength = static_cast<std::size_t>(info_.pointRecordLength);
     while (n > 0) {
       const std::size_t block = std::min(n, kBlockPoints);
-      buffer_.resize(block * recordLength);
-      const std::size_t got = std::fread(buffer_.data(), recordLength, block, file_.get());
-      if (got != block)
-        throw Error(concat(path_.string(), ": read failed at point ", nextPoint_ + got,
-                           " (byte offset ", info_.offsetToPoints + (nextPoint_ + got) * recordLength,
-                           "): the file is shorter than its header says"));
+      readRecords(block, buffer_);
       decode(buffer_.data(), block, cloud, dst);
-      nextPoint_ += block;
       dst += block;
       n -= block;
     }
   }
+
+  // The next n point records as stored (decompressed for LAZ) into `out`.
+  void readRecords(std::size_t n, std::vector<unsigned char>& out) {
+    const std::size_t recordLength = static_cast<std::size_t>(info_.pointRecordLength);
+    out.resize(n * recordLength);
+    const std::size_t got = laz_ ? (laz_->read(n, out.data()), n)
+                                 : std::fread(out.data(), recordLength, n, file_.get());
+    if (got != n)
+      throw Error(concat(path_.string(), ": read failed at point ", nextPoint_ + got,
+                         " (byte offset ", info_.offsetToPoints + (nextPoint_ + got) * recordLength,
+                         "): the file is shorter than its header says"));
+    nextPoint_ += n;
+  }
+
+  const std::vector<las::Vlr>& records() const { return records_; }
+  std::uint64_t evlrStart() const { return evlrStart_; }
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
@@ -180,11 +193,10 @@ class LasReader {
     info_.vlrCount = load<std::uint32_t>(h + las::hdr::kNumberOfVlrs);
 
     const int formatByte = h[las::hdr::kPointFormat];
-    if (formatByte & 0x80)  // bit 7: LASzip compression (bit 6 is a legacy LAZ marker too)
-      failLaz(concat("point format byte 0x", std::hex, formatByte, std::dec,
-                     " at byte offset 104 has the compression bit set"));
+    // Bit 7 marks LASzip compression (bit 6 was an older marker for the same).
+    compressed_ = (formatByte & 0xC0) != 0;
     info_.pointFormat = formatByte & 0x3f;
-    if ((formatByte & 0x40) || info_.pointFormat > las::kMaxPointFormat)
+    if (info_.pointFormat > las::kMaxPointFormat)
       fail(concat("point format ", formatByte,
                   " (byte offset 104) is not a LAS point format (0-10)"));
     info_.pointRecordLength = load<std::uint16_t>(h + las::hdr::kRecordLength);
@@ -213,7 +225,8 @@ class LasReader {
     // EVLR): this is what bounds every allocation that depends on the count.
     const std::uint64_t room = fileSize_ - info_.offsetToPoints;
     const std::uint64_t capacity = room / static_cast<std::uint64_t>(info_.pointRecordLength);
-    if (count > capacity)
+    // (A compressed file's count is checked against its chunk table in openLaz.)
+    if (!compressed_ && count > capacity)
       fail(concat("header says ", count, " points of ", info_.pointRecordLength,
                   " bytes from byte offset ", info_.offsetToPoints,
                   ", but the file ends at byte offset ", fileSize_, " and can hold only ",
@@ -234,10 +247,30 @@ class LasReader {
     }
   }
 
-  [[noreturn]] void failLaz(const std::string& why) const {
-    fail(concat("this is a LAZ file (compressed LAS: ", why,
-                "); lisar reads only uncompressed LAS. Decompress it first with "
-                "`laszip -i in.laz -o out.las` or `pdal translate in.laz out.las`"));
+  // LAZ: the LASzip VLR says how the points are coded; the chunk table where they are.
+  void openLaz() {
+    if (!laszipVlr_)
+      fail("the point format byte (byte offset 104) marks the points as LAZ-compressed, but the "
+           "file has no 'laszip encoded' VLR (record 22204)");
+    const laz::LaszipVlr& vlr = *laszipVlr_;
+    if (const std::string why = laz::checkItems(vlr, info_.pointFormat, info_.pointRecordLength);
+        !why.empty())
+      fail(concat("LASzip VLR at byte offset ", laszipVlrOffset_, ": ", why));
+    laz::PointDataLayout layout;
+    layout.fileSize = fileSize_;
+    layout.offsetToPoints = info_.offsetToPoints;
+    layout.pointsEnd =
+        info_.evlrCount && evlrStart_ > info_.offsetToPoints ? evlrStart_ : fileSize_;
+    layout.pointCount = info_.pointCount;
+    layout.recordLength = info_.pointRecordLength;
+    bool tableFound = false;
+    std::vector<laz::ChunkSpan> chunks =
+        laz::locateChunks(path_, fileno(file_.get()), vlr, layout, &tableFound);
+    info_.compressor = vlr.compressor;
+    info_.lazChunkSize = vlr.chunkSize;
+    info_.lazChunkCount = vlr.compressor == laz::kCompressorPointwise ? 0 : chunks.size();
+    info_.lazChunkTable = tableFound;
+    laz_ = std::make_unique<laz::LazPointSource>(path_, vlr, layout, std::move(chunks), threads_);
   }
 
   void parseRecords() {
@@ -266,14 +299,26 @@ class LasReader {
       vlr.data.resize(length);
       if (length) readAt(at + las::kVlrHeaderSize, vlr.data.data(), length);
       vlr.fileOffset = at;
-      if (vlr.userId == "laszip encoded" && vlr.recordId == las::kRecordLaszip)
-        failLaz(concat("it has a 'laszip encoded' VLR at byte offset ", at));
+      if (vlr.userId == laz::kLaszipUserId && vlr.recordId == las::kRecordLaszip) {
+        if (!compressed_)
+          fail(concat("VLR ", i, " at byte offset ", at,
+                      " is a 'laszip encoded' VLR, but the point format byte (byte offset 104) "
+                      "does not mark the points as compressed"));
+        try {
+          laszipVlr_ = laz::LaszipVlr::parse(vlr.data);
+        } catch (const std::runtime_error& e) {
+          fail(concat("corrupt LASzip VLR at byte offset ", at, ": ", e.what()));
+        }
+        laszipVlrOffset_ = at;
+      }
       records_.push_back(std::move(vlr));
       at = end;
     }
     if (info_.evlrCount == 0) return;
     const std::uint64_t pointsEnd =
-        info_.offsetToPoints + info_.pointCount * static_cast<std::uint64_t>(info_.pointRecordLength);
+        compressed_ ? info_.offsetToPoints
+                    : info_.offsetToPoints +
+                          info_.pointCount * static_cast<std::uint64_t>(info_.pointRecordLength);
     if (evlrStart_ < pointsEnd || evlrStart_ > fileSize_)
       fail(concat("start of the first EVLR ", evlrStart_,
                   " (byte offset 235) is not between the end of the point data (byte offset ",
@@ -473,6 +518,11 @@ class LasReader {
   Crs crs_;
   std::vector<unsigned char> buffer_;
   std::uint64_t nextPoint_ = 0;
+  int threads_ = 0;
+  bool compressed_ = false;
+  std::optional<laz::LaszipVlr> laszipVlr_;
+  std::uint64_t laszipVlrOffset_ = 0;
+  std::unique_ptr<laz::LazPointSource> laz_;
 };
 
 }  // namespace
@@ -494,6 +544,22 @@ PointCloud readLasFile(const std::filesystem::path& path, const ReadOptions& opt
 
 LasHeaderInfo readLasHeader(const std::filesystem::path& path, const ReadOptions& options) {
   return LasReader(path, options).info();
+}
+
+void readLasRecords(const std::filesystem::path& path, std::size_t chunkPoints,
+                    const std::function<void(const std::uint8_t* records, std::size_t count)>& sink,
+                    const ReadOptions& options, LasHeaderInfo* header) {
+  if (chunkPoints == 0) throw Error(concat(path.string(), ": chunk size must be at least 1 point"));
+  LasReader reader(path, options);
+  if (header) *header = reader.info();
+  std::vector<unsigned char> buffer;
+  std::uint64_t left = reader.pointCount();
+  while (left > 0) {
+    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, chunkPoints));
+    reader.readRecords(n, buffer);
+    sink(buffer.data(), n);
+    left -= n;
+  }
 }
 
 void readLasChunked(const std::filesystem::path& path, std::size_t chunkPoints,

@@ -33,12 +33,14 @@ namespace lisar {
 struct ReadOptions {
   std::optional<Crs> crsOverride;  // --crs from the user; used when the file has no CRS
   bool forceCrs = false;           // use crsOverride even when the file has one
+  int threads = 0;                 // LAZ decoding threads (0: all cores)
 };
 
 // Reads any supported format (by content, falling back on the extension).
 PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& options = {});
 
-// Whether readPointCloud would read `path` as (uncompressed) LAS, by the same content test.
+// Whether readPointCloud would read `path` as LAS or LAZ (so readLasChunked streams it), by the
+// same content test.
 // False for a missing file (readPointCloud then says what is wrong).
 bool isLasFile(const std::filesystem::path& path);
 
@@ -57,6 +59,13 @@ struct LasHeaderInfo {
   std::uint16_t globalEncoding = 0, fileSourceId = 0, creationDay = 0, creationYear = 0;
   int extraBytesPerPoint = 0;  // record length minus what the point format needs
   std::string crsSource;       // "OGC WKT VLR", "GeoKeys", "--crs" or "none"
+  // LAZ (0: uncompressed LAS): LASzip compressor 1 point-wise, 2 point-wise chunked, 3 layered
+  // chunked; chunk size in points (0xFFFFFFFF: variable), chunks found, and whether the file
+  // has a chunk table (without one its chunks are found by decoding them in order).
+  int compressor = 0;
+  std::uint32_t lazChunkSize = 0;
+  std::uint64_t lazChunkCount = 0;
+  bool lazChunkTable = false;
 };
 
 // Reads and checks the header, VLRs and EVLRs of a LAS file (not the points).
@@ -66,6 +75,12 @@ LasHeaderInfo readLasHeader(const std::filesystem::path& path, const ReadOptions
 // PointCloud holding only that chunk's points; crs set). Memory stays bounded by the chunk.
 void readLasChunked(const std::filesystem::path& path, std::size_t chunkPoints,
                     const std::function<void(const PointCloud& chunk)>& sink,
+                    const ReadOptions& options = {}, LasHeaderInfo* header = nullptr);
+
+// Streams the point records of a LAS or LAZ file as stored (LAZ decompressed), at most
+// chunkPoints at a time: sink(records, count) with count * pointRecordLength bytes.
+void readLasRecords(const std::filesystem::path& path, std::size_t chunkPoints,
+                    const std::function<void(const std::uint8_t* records, std::size_t count)>& sink,
                     const ReadOptions& options = {}, LasHeaderInfo* header = nullptr);
 
 struct LasWriteOptions {
