@@ -5,6 +5,7 @@
 #include <map>
 #include <set>
 #include <string>
+#include <tuple>
 
 #include "las_test_util.hpp"
 #include "lisar/lidar/io.hpp"
@@ -98,6 +99,35 @@ TEST(LazDecode, Ahn3CountsClassesAndThreadsAgree) {
     ASSERT_GE(c.z[i], h.min[2] - 1e-9);
     ASSERT_LE(c.z[i], h.max[2] + 1e-9);
   }
+}
+
+TEST(LazDecode, LayeredFormat6WithEvlrsEqualsItsLasTwin) {
+  LISAR_REQUIRE_DATA(data);
+  expectTwins(data / "laz" / "1_4_w_evlr.laz", data / "las" / "1_4_w_evlr.las");
+  const LasHeaderInfo h = readLasHeader(data / "laz" / "1_4_w_evlr.laz");
+  EXPECT_EQ(h.compressor, 3);
+  EXPECT_EQ(h.evlrCount, 1u);
+}
+
+TEST(LazDecode, CopcReadsAsLaz14Format7) {
+  LISAR_REQUIRE_DATA(data);
+  const auto path = data / "laz" / "1.2-with-color.copc.laz";
+  LasHeaderInfo h;
+  const std::string z = recordsOf(path, 0, 1 << 16, &h);
+  EXPECT_EQ(h.compressor, 3);
+  EXPECT_EQ(h.lazChunkSize, 0xFFFFFFFFu);  // variable-sized chunks (one per octree node)
+  EXPECT_EQ(h.pointFormat, 7);
+  ASSERT_EQ(z.size(), 1065u * 36);
+  // The COPC file holds simple.las's points (reordered by the octree, scaled to 0.01): every
+  // point's colour and GPS time is one of simple.las's.
+  const PointCloud copc = readPointCloud(path);
+  const PointCloud simple = readPointCloud(data / "las" / "simple.las");
+  std::multiset<std::tuple<double, int, int, int>> a, b;
+  for (std::size_t i = 0; i < copc.size(); ++i)
+    a.insert({copc.gpsTime[i], copc.red[i], copc.green[i], copc.blue[i]});
+  for (std::size_t i = 0; i < simple.size(); ++i)
+    b.insert({simple.gpsTime[i], simple.red[i], simple.green[i], simple.blue[i]});
+  EXPECT_EQ(a, b);
 }
 
 }  // namespace
