@@ -82,14 +82,11 @@ PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& 
 
 void writePointCloud(const std::filesystem::path& path, const PointCloud& cloud) {
   const std::string ext = lowerExtension(path);
-  if (ext == ".las") return writeLas(path, cloud);
+  if (ext == ".las" || ext == ".laz") return writeLas(path, cloud);  // .laz: compressed
   if (ext == ".pcd") return pclio::writePcd(path, cloud);
   if (ext == ".ply") return pclio::writePly(path, cloud);
-  if (ext == ".laz")
-    throw Error(concat(path.string(), ": lisar cannot write LAZ; write .las and compress it with "
-                                      "`laszip -i out.las -o out.laz`"));
   throw Error(concat(path.string(), ": unknown output extension '", ext,
-                     "' (use .las, .pcd or .ply)"));
+                     "' (use .las, .laz, .pcd or .ply)"));
 }
 
 }  // namespace lisar

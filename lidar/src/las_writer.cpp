@@ -7,7 +7,12 @@
 #include <limits>
 #include <memory>
 
+#include <deque>
+#include <future>
+#include <thread>
+
 #include "las_format.hpp"
+#include "laz/laz.hpp"
 #include "lisar/core/atomic_file.hpp"
 #include "lisar/core/error.hpp"
 
@@ -84,6 +89,13 @@ class LasEncoder {
   }
 
   double offset(int axis) const { return offset_[axis]; }
+  int recordLength() const { return recordLength_; }
+  // Compressed output: the LASzip VLR goes into the header; returns it.
+  laz::LaszipVlr enableLaz() {
+    const laz::LaszipVlr v = laz::LaszipVlr::forPointFormat(pf_, recordLength_);
+    laszip_ = v.serialize();
+    return v;
+  }
   std::uint64_t count() const { return count_; }
 
   // Checks and encodes points [start, start + n) of a chunk into `buffer` (record bytes);
@@ -128,6 +140,10 @@ class LasEncoder {
       vlrs += vlr("LASF_Spec", las::kRecordExtraBytes, "extra bytes", extraBytesPayload());
       ++vlrCount;
     }
+    if (!laszip_.empty()) {
+      vlrs += vlr(laz::kLaszipUserId, laz::kLaszipRecordId, "lisar LAZ", laszip_);
+      ++vlrCount;
+    }
     const int headerSize = las::minimumHeaderSize(minor_);
     std::string out(headerSize, '\0');
     auto* h = reinterpret_cast<unsigned char*>(out.data());
@@ -153,7 +169,8 @@ class LasEncoder {
     const std::uint64_t offsetToPoints = headerSize + vlrs.size();
     store<std::uint32_t>(h + las::hdr::kOffsetToPoints, static_cast<std::uint32_t>(offsetToPoints));
     store<std::uint32_t>(h + las::hdr::kNumberOfVlrs, vlrCount);
-    h[las::hdr::kPointFormat] = static_cast<unsigned char>(pf_);
+    // Bit 7 of the point format marks LASzip compression.
+    h[las::hdr::kPointFormat] = static_cast<unsigned char>(pf_ | (laszip_.empty() ? 0 : 0x80));
     store<std::uint16_t>(h + las::hdr::kRecordLength, static_cast<std::uint16_t>(recordLength_));
 
     const std::uint64_t n = count_;
@@ -408,6 +425,7 @@ class LasEncoder {
   std::filesystem::path path_;
   LasWriteOptions options_;
   std::string crsWkt_;
+  std::string laszip_;                 // LASzip VLR payload when writing LAZ
   std::vector<ExtraDimension> extra_;  // layout only (no values)
   int minor_ = 4, pf_ = 6, recordLength_ = 0;
   double scale_[3]{}, offset_[3]{};
@@ -429,25 +447,96 @@ struct LasStreamWriter::Impl {
   std::size_t headSize = 0;
   std::vector<unsigned char> buffer;
 
+  // LAZ: records gather into chunks that are compressed on worker threads, written in order.
+  bool laz = false;
+  laz::LaszipVlr laszip;
+  int threads = 1;
+  std::vector<std::uint8_t> chunk;  // records of the chunk being filled
+  std::size_t chunkPoints = 0;
+  std::deque<std::future<std::vector<std::uint8_t>>> compressing;
+  std::vector<laz::ChunkEntry> chunks;
+  std::uint64_t written = 0;  // bytes after the chunk table offset
+  std::size_t chunksWritten = 0;
+
   void put(const void* data, std::size_t bytes) {
     if (bytes && std::fwrite(data, 1, bytes, file) != bytes)
       encoder.fail("write failed (disk full?)");
   }
+
+  void writeOldest() {
+    std::vector<std::uint8_t> bytes = compressing.front().get();
+    compressing.pop_front();
+    put(bytes.data(), bytes.size());
+    written += bytes.size();
+    chunks[chunksWritten++].bytes = bytes.size();
+  }
+
+  void flushChunk() {
+    if (chunkPoints == 0) return;
+    chunks.push_back({chunkPoints, 0});
+    const int recordLength = encoder.recordLength();
+    auto task = [records = std::move(chunk), n = chunkPoints, v = laszip, recordLength] {
+      std::vector<std::uint8_t> out;
+      laz::ChunkCodec codec(v, recordLength);
+      codec.encode(records.data(), n, out);
+      return out;
+    };
+    chunk.clear();
+    chunkPoints = 0;
+    compressing.push_back(std::async(threads > 1 ? std::launch::async : std::launch::deferred,
+                                     std::move(task)));
+    while (compressing.size() > std::size_t(threads > 1 ? 2 * threads : 0)) writeOldest();
+  }
+
+  void addRecords(const std::vector<unsigned char>& records) {
+    const std::size_t rl = std::size_t(encoder.recordLength());
+    std::size_t at = 0;
+    const std::size_t n = records.size() / rl;
+    while (at < n) {
+      const std::size_t take = std::min<std::size_t>(n - at, laszip.chunkSize - chunkPoints);
+      chunk.insert(chunk.end(), records.begin() + std::ptrdiff_t(at * rl),
+                   records.begin() + std::ptrdiff_t((at + take) * rl));
+      chunkPoints += take;
+      at += take;
+      if (chunkPoints == laszip.chunkSize) flushChunk();
+    }
+  }
 };
+
+namespace {
+bool hasLazExtension(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".laz";
+}
+}  // namespace
 
 LasStreamWriter::LasStreamWriter(const std::filesystem::path& path, const PointCloud& layout,
                                  const LasWriteOptions& options)
     : impl_(std::make_unique<Impl>(path, layout, options)) {
   Impl& m = *impl_;
+  if (hasLazExtension(path)) {
+    m.laz = true;
+    m.laszip = m.encoder.enableLaz();
+    m.threads = options.threads > 0 ? options.threads
+                                    : int(std::max(1u, std::thread::hardware_concurrency()));
+  }
   m.file = std::fopen(m.out.tempPath().c_str(), "wb");
   if (!m.file) m.encoder.fail(concat("cannot create ", m.out.tempPath().string()));
   const std::string head = m.encoder.headerAndVlrs();  // placeholder, rewritten by finish()
   m.headSize = head.size();
   m.put(head.data(), head.size());
+  if (m.laz) {
+    const std::int64_t placeholder = -1;  // offset of the chunk table, written by finish()
+    m.put(&placeholder, 8);
+  }
 }
 
 LasStreamWriter::~LasStreamWriter() {
-  if (impl_ && impl_->file) std::fclose(impl_->file);  // the AtomicOutput removes the temp file
+  if (!impl_) return;
+  for (auto& f : impl_->compressing)  // finish running compressions before the buffers go
+    if (f.valid()) f.wait();
+  if (impl_->file) std::fclose(impl_->file);  // the AtomicOutput removes the temp file
 }
 
 void LasStreamWriter::append(const PointCloud& chunk) {
@@ -458,7 +547,10 @@ void LasStreamWriter::append(const PointCloud& chunk) {
   do {
     const std::size_t n = std::min(kBlockPoints, chunk.size() - start);
     m.encoder.encodeChunk(chunk, start, n, m.buffer);
-    m.put(m.buffer.data(), m.buffer.size());
+    if (m.laz)
+      m.addRecords(m.buffer);
+    else
+      m.put(m.buffer.data(), m.buffer.size());
     start += n;
   } while (start < chunk.size());
 }
@@ -466,6 +558,16 @@ void LasStreamWriter::append(const PointCloud& chunk) {
 void LasStreamWriter::finish() {
   Impl& m = *impl_;
   if (!m.file) m.encoder.fail("finish called twice");
+  if (m.laz) {
+    m.flushChunk();
+    while (!m.compressing.empty()) m.writeOldest();
+    // The chunk table follows the last chunk; its offset goes into the 8 bytes before chunk 0.
+    const std::int64_t tableOffset = std::int64_t(m.headSize + 8 + m.written);
+    const std::vector<std::uint8_t> table = laz::encodeChunkTable(m.chunks, false);
+    m.put(table.data(), table.size());
+    if (std::fseek(m.file, long(m.headSize), SEEK_SET) != 0) m.encoder.fail("seek failed");
+    m.put(&tableOffset, 8);
+  }
   const std::string head = m.encoder.headerAndVlrs();
   LISAR_CHECK(head.size() == m.headSize);
   if (std::fseek(m.file, 0, SEEK_SET) != 0) m.encoder.fail("seek failed");

@@ -93,8 +93,11 @@ struct LasWriteOptions {
   // Creation date in the header; 0: today (UTC). A fixed date makes the bytes reproducible.
   std::uint16_t creationDay = 0, creationYear = 0;
   bool adjustedGpsTime = false;  // global encoding bit 0 (GPS time is adjusted standard time)
+  int threads = 0;               // LAZ compression threads (0: all cores)
 };
 
+// A path ending in .laz is written as LAZ (LASzip compressor 2 for formats 0-5, 3 for 6-10,
+// chunks of 50,000 points, compressed on `threads` threads).
 // Writes LAS 1.4 (point format 6 or 7, OGC WKT CRS VLR, extra-bytes VLR for cloud.extra),
 // atomically (temporary file, then rename). Older versions/formats on request (tests, interop).
 // Errors (lisar::Error naming the file and point index): NaN/Inf coordinates, coordinates that
