@@ -3,7 +3,9 @@
 //
 // --json prints one JSON object with these stable keys:
 //   file                  the path as given
-//   format                "LAS", "PCD" or "PLY"
+//   format                "LAS", "LAZ", "PCD" or "PLY"
+//   laz                   LAZ only: {"compressor" 1-3, "chunk_size" (points or "variable"),
+//                         "chunk_count", "chunk_table" (false: chunks found by decoding)}
 //   version               "1.x" (LAS only, else null)
 //   point_format          LAS point data format 0-10 (LAS only, else null)
 //   point_record_length   bytes per LAS record (LAS only, else null)
@@ -72,6 +74,14 @@ json toJson(const lisar::CloudSummary& s) {
                    : json(nullptr);
   j["point_format"] = h ? json(h->pointFormat) : json(nullptr);
   j["point_record_length"] = h ? json(h->pointRecordLength) : json(nullptr);
+  if (h && h->compressor) {  // LAZ: how the points are compressed
+    json c;
+    c["compressor"] = h->compressor;
+    c["chunk_size"] = h->lazChunkSize == 0xFFFFFFFFu ? json("variable") : json(h->lazChunkSize);
+    c["chunk_count"] = h->lazChunkCount;
+    c["chunk_table"] = h->lazChunkTable;
+    j["laz"] = c;
+  }
   j["point_count"] = s.pointCount;
   j["bounds"] = boundsJson(s.min, s.max);
   j["bounds_metres"] = boundsJson(s.minMetres, s.maxMetres);
@@ -119,6 +129,20 @@ void printText(const lisar::CloudSummary& s) {
     std::printf("format:          LAS %d.%d, point format %d (%d-byte records, %d extra bytes)\n",
                 h->versionMajor, h->versionMinor, h->pointFormat, h->pointRecordLength,
                 h->extraBytesPerPoint);
+    if (h->compressor) {
+      static const char* const kNames[4] = {"", "point-wise", "point-wise chunked",
+                                            "layered chunked"};
+      const std::string size = h->lazChunkSize == 0xFFFFFFFFu
+                                   ? std::string("variable-sized chunks")
+                                   : "chunks of " + std::to_string(h->lazChunkSize) + " points";
+      if (h->compressor == 1)
+        std::printf("compression:     LAZ, compressor 1 (point-wise, one stream)\n");
+      else
+        std::printf("compression:     LAZ, compressor %d (%s), %s, %llu chunks%s\n",
+                    h->compressor, kNames[h->compressor & 3], size.c_str(),
+                    static_cast<unsigned long long>(h->lazChunkCount),
+                    h->lazChunkTable ? "" : " (no chunk table)");
+    }
     std::printf("software:        %s / %s, created day %u of %u\n", h->systemId.c_str(),
                 h->generatingSoftware.c_str(), h->creationDay, h->creationYear);
   } else {

@@ -136,10 +136,8 @@ TEST(InfoE2e, ReadingErrorsExitNonZeroNamingTheFile) {
   }
   const auto laz = dir / "cloud.laz";
   std::filesystem::copy_file(good, laz);
-  const auto r = runLisar("info " + laz.string());
-  EXPECT_EQ(r.exitCode, 1);
-  EXPECT_NE(r.err.find(laz.string() + ": this is a LAZ file"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("laszip -i in.laz -o out.las"), std::string::npos) << r.err;
+  const auto r = runLisar("info " + laz.string());  // LAS content named .laz: read as LAS
+  EXPECT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(runLisar("info --no-such-flag " + good.string()).exitCode, 0);
   EXPECT_NE(runLisar("info --crs EPSG:12345 " + good.string()).exitCode, 0);
 }

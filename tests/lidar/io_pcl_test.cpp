@@ -143,10 +143,12 @@ TEST(IoDispatch, FormatComesFromTheContentNotTheName) {
   ASSERT_EQ(las.size(), in.size());
   for (std::size_t i = 0; i < in.size(); ++i) EXPECT_NEAR(las.x[i], in.x[i], 0.0005 + 1e-9);  // 0.001 grid
   EXPECT_EQ(errorOf([&] { writePointCloud(dir / "w.xyz", in); }),
-            (dir / "w.xyz").string() + ": unknown output extension '.xyz' (use .las, .pcd or .ply)");
-  EXPECT_EQ(errorOf([&] { writePointCloud(dir / "w.laz", in); }),
-            (dir / "w.laz").string() + ": lisar cannot write LAZ; write .las and compress it "
-                                       "with `laszip -i out.las -o out.laz`");
+            (dir / "w.xyz").string() + ": unknown output extension '.xyz' (use .las, .laz, .pcd or .ply)");
+  // .laz is LAS 1.4 compressed: the same points as the .las.
+  writePointCloud(dir / "w.laz", in);
+  const PointCloud laz = readPointCloud(dir / "w.laz");
+  ASSERT_EQ(laz.size(), in.size());
+  for (std::size_t i = 0; i < in.size(); ++i) EXPECT_EQ(laz.x[i], las.x[i]);
 }
 
 }  // namespace

@@ -16,9 +16,6 @@ using test::peek;
 using test::readBytes;
 using test::writeBytes;
 
-const std::string kDecompress =
-    "lisar reads only uncompressed LAS. Decompress it first with `laszip -i in.laz -o out.las` "
-    "or `pdal translate in.laz out.las`";
 
 class LasMalformed : public ::testing::Test {
  protected:
@@ -175,9 +172,9 @@ TEST_F(LasMalformed, UnknownFormatVersionAndLaz) {
   EXPECT_EQ(messageFor(bytes),
             p() + ": point format 11 (byte offset 104) is not a LAS point format (0-10)");
   bytes[104] = static_cast<char>(0x83);
-  EXPECT_EQ(messageFor(bytes), p() + ": this is a LAZ file (compressed LAS: point format byte "
-                                     "0x83 at byte offset 104 has the compression bit set); " +
-                                     kDecompress);
+  EXPECT_EQ(messageFor(bytes), p() + ": the point format byte (byte offset 104) marks the points "
+                                     "as LAZ-compressed, but the file has no 'laszip encoded' VLR "
+                                     "(record 22204)");
   bytes = validFile();
   bytes[24] = 2;
   bytes[25] = 0;
@@ -185,11 +182,13 @@ TEST_F(LasMalformed, UnknownFormatVersionAndLaz) {
             p() + ": unsupported LAS version 2.0 (byte offset 24); lisar reads LAS 1.0-1.4");
   bytes = validFile();
   test::insertVlr(bytes, "laszip encoded", 22204, std::string(34, '\0'));
-  EXPECT_EQ(messageFor(bytes), p() + ": this is a LAZ file (compressed LAS: it has a 'laszip "
-                                     "encoded' VLR at byte offset 227); " + kDecompress);
-  // By extension, whatever the content.
-  EXPECT_EQ(messageFor(validFile(), "cloud.laz"),
-            p("cloud.laz") + ": this is a LAZ file (compressed LAS); " + kDecompress);
+  EXPECT_EQ(messageFor(bytes), p() + ": VLR 0 at byte offset 227 is a 'laszip encoded' VLR, but "
+                                     "the point format byte (byte offset 104) does not mark the "
+                                     "points as compressed");
+  // A LAS file named .laz is read by its content.
+  writeBytes(dir_ / "cloud.laz", validFile());
+  writeBytes(dir_ / "cloud.las", validFile());
+  EXPECT_EQ(readPointCloud(dir_ / "cloud.laz").x, readPointCloud(dir_ / "cloud.las").x);
 }
 
 TEST_F(LasMalformed, ExtraBytesDescriptorsMustFitTheRecord) {

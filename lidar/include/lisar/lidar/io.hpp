@@ -131,6 +131,13 @@ class LasStreamWriter {
   std::unique_ptr<Impl> impl_;
 };
 
+// LAS <-> LAZ keeping the file: the public header, every VLR and EVLR and every point record
+// byte for byte, except what compression changes (the LASzip VLR, added as the last VLR or
+// removed; bit 7 of the point format; the offset to the points; the start of the first EVLR).
+// compress: write LAZ (LASzip compressor 2 or 3, chunks of 50,000 points), else LAS. Atomic.
+void translateLasFile(const std::filesystem::path& in, const std::filesystem::path& out,
+                      bool compress, int threads = 0);
+
 // Writes by extension: .las (LAS 1.4), .pcd / .ply (through PCL; x y z + intensity/class).
 void writePointCloud(const std::filesystem::path& path, const PointCloud& cloud);
 
