@@ -20,4 +20,4 @@ cmake --build build-asan -j"$(nproc)" --target test_lidar
 # A single-node Slurm for the batch tests (they skip with a message without one).
 scripts/slurm-start.sh || echo "Slurm not started: the Slurm tests will skip"
 ctest --test-dir build --output-on-failure -j"$(nproc)"
-ctest --test-dir build-asan --output-on-failure -j"$(nproc)" -R '^(Las|Pcl|Io)'
+ctest --test-dir build-asan --output-on-failure -j"$(nproc)" -R '^(Las|Laz|Pcl|Io)'

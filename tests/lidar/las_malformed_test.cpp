@@ -171,7 +171,7 @@ TEST_F(LasMalformed, UnknownFormatVersionAndLaz) {
   bytes[104] = 11;
   EXPECT_EQ(messageFor(bytes),
             p() + ": point format 11 (byte offset 104) is not a LAS point format (0-10)");
-  bytes[104] = static_cast<char>(0x83);
+  bytes[104] = static_cast<char>(0x80);  // format 0, compressed
   EXPECT_EQ(messageFor(bytes), p() + ": the point format byte (byte offset 104) marks the points "
                                      "as LAZ-compressed, but the file has no 'laszip encoded' VLR "
                                      "(record 22204)");
