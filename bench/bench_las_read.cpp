@@ -8,11 +8,19 @@
 //   readLasChunked with 1 M-point chunks (bounded memory).
 // Peak RSS per row: VmHWM after resetting it (/proc/self/clear_refs = 5) before the row.
 // References: LAStools ~8.5 M points/s, PDAL ~2.6 M points/s (PDAL issue 726); goal >= 20 M/s.
+//
+// LAZ rows (usage: bench_las_read [POINTS] [FILE] [LAZ_POINTS], default 4 M): a scan-line
+// cloud (airborne-like: neighbours close, GPS time rising, 1-4 returns) written as LAS point
+// formats 1, 3 and 6, then per format, on 1 and 2 threads: encode = LAS -> LAZ (translateLasFile:
+// read records, compress chunks, write), decode = readLasRecords of the LAZ (records only).
+// Targets: decode >= 4 M points/s on one core, >= 1.8x that on two; encode >= 2 M points/s.
 #include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <cstdio>
+#include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <string>
@@ -150,5 +158,79 @@ int main(int argc, char** argv) {
                 n / r.medianCpuSeconds / 1e6, rows[0].medianSeconds / r.medianSeconds,
                 r.peakMiB);
   std::remove(path.c_str());
+
+  // ---- LAZ ----
+  const std::uint64_t lazPoints = argc > 3 ? std::stoull(argv[3]) : 4000000ULL;
+  lisar::PointCloud c;
+  c.resize(lazPoints);
+  c.enableAllAttributes();
+  c.red.resize(lazPoints);
+  c.green.resize(lazPoints);
+  c.blue.resize(lazPoints);
+  std::uint64_t s = 7;
+  auto next = [&s] {
+    s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+    return s >> 33;
+  };
+  for (std::size_t i = 0, pulse = 0; i < lazPoints; ++pulse) {
+    const int returns = 1 + int(next() % 4 == 0 ? next() % 4 : 0);
+    const double x = 500000 + double(pulse % 2000) * 0.25 + (next() % 100) * 0.001;
+    const double y = 5400000 + double(pulse / 2000) * 0.5 + (next() % 100) * 0.001;
+    for (int r = 1; r <= returns && i < lazPoints; ++r, ++i) {
+      c.x[i] = x;
+      c.y[i] = y;
+      c.z[i] = 300 + std::sin(double(pulse % 2000) * 0.01) * 20 - r * 3 + (next() % 300) * 0.001;
+      c.intensity[i] = std::uint16_t(200 + next() % 60);
+      c.returnNumber[i] = std::uint8_t(r);
+      c.numberOfReturns[i] = std::uint8_t(returns);
+      c.classification[i] = std::uint8_t(r == returns ? 2 : 5);
+      c.gpsTime[i] = 1e8 + double(pulse) * 1e-5;
+      c.scanAngleDeg[i] = float(int(pulse % 2000) / 50 - 20);
+      c.red[i] = c.green[i] = c.blue[i] = std::uint16_t(next() % 4 == 0 ? next() : 30000);
+    }
+  }
+  c.crs = lisar::Crs::fromEpsg(32632);
+  std::vector<std::pair<std::string, Row>> laz;
+  for (int pf : {1, 3, 6}) {
+    const std::string las = path + ".pf" + std::to_string(pf) + ".las";
+    const std::string lz = path + ".pf" + std::to_string(pf) + ".laz";
+    lisar::LasWriteOptions o;
+    o.pointFormat = pf;
+    o.versionMinor = pf >= 6 ? 4 : 2;
+    lisar::writeLas(las, c, o);
+    for (int threads : {1, 2}) {
+      const std::string t = " (" + std::to_string(threads) + " thread" + (threads > 1 ? "s)" : ")");
+      laz.push_back({"encode", measure("LAZ encode, format " + std::to_string(pf) + t,
+                                       [&] { lisar::translateLasFile(las, lz, true, threads); })});
+    }
+    for (int threads : {1, 2}) {
+      const std::string t = " (" + std::to_string(threads) + " thread" + (threads > 1 ? "s)" : ")");
+      lisar::ReadOptions ro;
+      ro.threads = threads;
+      laz.push_back({"decode", measure("LAZ decode, format " + std::to_string(pf) + t, [&] {
+                       lisar::readLasRecords(lz, 1 << 16, [&](const std::uint8_t* r, std::size_t) {
+                         sink = sink + r[0];
+                       }, ro);
+                     })});
+    }
+    const double ratio = double(std::filesystem::file_size(lz)) / double(std::filesystem::file_size(las));
+    std::printf("format %d: LAS %.1f MB, LAZ %.1f MB (%.1f%%)\n", pf,
+                double(std::filesystem::file_size(las)) / 1e6,
+                double(std::filesystem::file_size(lz)) / 1e6, 100 * ratio);
+    std::remove(las.c_str());
+    std::remove(lz.c_str());
+  }
+  std::printf("\nLAZ, %llu points (scan-line cloud), 1 and 2 threads; 'vs 1 thread' = speed-up\n",
+              static_cast<unsigned long long>(lazPoints));
+  std::printf("%-40s %9s %11s %9s %11s %12s %13s\n", "variant", "wall s", "M pts/s", "cpu s",
+              "M pts/cpu-s", "vs 1 thread", "peak RSS MiB");
+  for (std::size_t i = 0; i < laz.size(); ++i) {
+    const Row& r = laz[i].second;
+    const Row& one = laz[i % 2 == 0 ? i : i - 1].second;
+    std::printf("%-40s %9.3f %11.2f %9.3f %11.2f %12.2f %13.0f\n", r.name.c_str(),
+                r.medianSeconds, double(lazPoints) / r.medianSeconds / 1e6, r.medianCpuSeconds,
+                double(lazPoints) / r.medianCpuSeconds / 1e6, one.medianSeconds / r.medianSeconds,
+                r.peakMiB);
+  }
   return 0;
 }

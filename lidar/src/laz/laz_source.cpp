@@ -68,7 +68,18 @@ std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd,
   if (plausible(tableOffset)) {
     std::uint32_t head[2];
     readExact(path, fd, std::uint64_t(tableOffset), head, 8);
-    const std::uint32_t count = head[1];
+    std::uint32_t count = head[1];
+    // Each chunk holds at least one point and one byte: a larger count is a lie (and would
+    // make us decode and allocate billions of entries).
+    const std::uint64_t maxChunks =
+        std::min<std::uint64_t>(layout.pointCount, std::uint64_t(tableOffset) - dataStart);
+    if (count > maxChunks)
+      throw Error(concat(file, ": chunk table at byte offset ", tableOffset, " lists ", count,
+                         " chunks, more than the ", layout.pointCount, " points in ",
+                         std::uint64_t(tableOffset) - dataStart, " bytes can fill"));
+    if (!variable)  // only the chunks the points need are read
+      count = std::uint32_t(std::min<std::uint64_t>(
+          count, (layout.pointCount + vlr.chunkSize - 1) / vlr.chunkSize));
     const std::uint64_t available = layout.fileSize - std::uint64_t(tableOffset) - 8;
     std::vector<std::uint8_t> bytes(tableReadSize(count, available));
     readExact(path, fd, std::uint64_t(tableOffset) + 8, bytes.data(), bytes.size());
