@@ -42,6 +42,7 @@ json defaultScene() {
       {"input", "synthetic"},  // a LAS/PCD/PLY file, or "synthetic" for the built-in city
       {"output", "lisar_out"},
       {"crs", ""},  // "EPSG:n" for a cloud without a CRS (the file's CRS wins otherwise)
+      {"compress", false},  // true: ground, normalized and the synthetic cloud as .laz
       {"synthetic", {{"seed", 1}, {"extent", 200.0}, {"density", 6.0}}},
       {"ground",
        {{"method", "auto"},
@@ -468,6 +469,7 @@ struct Context {
   std::string doubleBounceNote;
   fs::path baseDir, out;
   fs::path cloud;  // the input cloud (after synth)
+  std::string las = ".las";  // extension of the chain's point clouds (".laz": "compress")
   Acquisition acquisition;
   std::string band;  // the roughness band that gives the renderer its materials
 };
@@ -497,7 +499,7 @@ class SynthStage final : public Stage {
   const char* description() const override { return "generate the synthetic city and its LiDAR"; }
   std::vector<fs::path> inputs(const Context&) const override { return {}; }
   std::vector<fs::path> outputs(const Context& c) const override {
-    return {c.out / "synth" / "cloud.las"};
+    return {c.out / "synth" / ("cloud" + c.las)};
   }
   json options(const Context& c) const override { return c.scene["synthetic"]; }
   std::string run(Context& c) override {
@@ -508,6 +510,10 @@ class SynthStage final : public Stage {
     synth.density = opt<double>(o, "density");
     const SyntheticCity city = generateCity(synth);
     const SynthScanStats stats = writeCity(city, c.out / "synth");
+    if (c.las == ".laz") {  // "compress": the cloud as LAZ, the same records
+      translateLasFile(c.out / "synth" / "cloud.las", c.out / "synth" / "cloud.laz", true);
+      fs::remove(c.out / "synth" / "cloud.las");
+    }
     return concat(city.buildings().size(), " buildings, ", stats.points, " points");
   }
 };
@@ -519,7 +525,7 @@ class GroundStage final : public Stage {
     return "classify ground points (class 2); clouds in feet become metres";
   }
   std::vector<fs::path> inputs(const Context& c) const override { return {c.cloud}; }
-  std::vector<fs::path> outputs(const Context& c) const override { return {c.out / "ground.las"}; }
+  std::vector<fs::path> outputs(const Context& c) const override { return {c.out / ("ground" + c.las)}; }
   json options(const Context& c) const override {
     return {{"ground", c.scene["ground"]}, {"crs", c.scene["crs"]}};
   }
@@ -551,7 +557,7 @@ class GroundStage final : public Stage {
     options.smrf.scalar = opt<double>(s, "scalar");
     const GroundResult result = classifyGround(cloud, options);
     applyGroundClasses(cloud, result.isGround);
-    writeLas(c.out / "ground.las", cloud);
+    writeLas(c.out / ("ground" + c.las), cloud);
     return note + concat(result.groundCount, " of ", cloud.size(), " points ground (",
                          toString(result.methodUsed), ")");
   }
@@ -561,11 +567,11 @@ class DtmStage final : public Stage {
  public:
   const char* name() const override { return "dtm"; }
   const char* description() const override { return "TIN-filled terrain model from ground"; }
-  std::vector<fs::path> inputs(const Context& c) const override { return {c.out / "ground.las"}; }
+  std::vector<fs::path> inputs(const Context& c) const override { return {c.out / ("ground" + c.las)}; }
   std::vector<fs::path> outputs(const Context& c) const override { return {c.out / "dtm.tif"}; }
   json options(const Context& c) const override { return c.scene["dtm"]; }
   std::string run(Context& c) override {
-    const PointCloud cloud = readCloud(c.out / "ground.las");
+    const PointCloud cloud = readCloud(c.out / ("ground" + c.las));
     DtmOptions options;
     options.resolution = opt<double>(c.scene["dtm"], "resolution");
     DtmStats stats;
@@ -580,17 +586,17 @@ class NormalizeStage final : public Stage {
   const char* name() const override { return "normalize"; }
   const char* description() const override { return "height above ground for every point"; }
   std::vector<fs::path> inputs(const Context& c) const override {
-    return {c.out / "ground.las", c.out / "dtm.tif"};
+    return {c.out / ("ground" + c.las), c.out / "dtm.tif"};
   }
   std::vector<fs::path> outputs(const Context& c) const override {
-    return {c.out / "normalized.las"};
+    return {c.out / ("normalized" + c.las)};
   }
   json options(const Context&) const override { return json::object(); }
   std::string run(Context& c) override {
-    PointCloud cloud = readCloud(c.out / "ground.las");
+    PointCloud cloud = readCloud(c.out / ("ground" + c.las));
     const RasterF dtm = readRasterF(c.out / "dtm.tif");
     const NormalizeResult result = normalizeHeights(cloud, dtm);
-    writeLas(c.out / "normalized.las", cloud);
+    writeLas(c.out / ("normalized" + c.las), cloud);
     return concat(result.points, " points, ", result.withoutGround, " without ground height");
   }
 };
@@ -600,7 +606,7 @@ class RoughnessStage final : public Stage {
   const char* name() const override { return "roughness"; }
   const char* description() const override { return "per-region roughness and materials"; }
   std::vector<fs::path> inputs(const Context& c) const override {
-    return {c.out / "normalized.las", c.out / "dtm.tif"};
+    return {c.out / ("normalized" + c.las), c.out / "dtm.tif"};
   }
   std::vector<fs::path> outputs(const Context& c) const override {
     return {c.out / "roughness" / "materials.json",
@@ -611,7 +617,7 @@ class RoughnessStage final : public Stage {
             {"incidence_deg", c.acquisition.incidenceDeg}};
   }
   std::string run(Context& c) override {
-    const PointCloud cloud = readCloud(c.out / "normalized.las");
+    const PointCloud cloud = readCloud(c.out / ("normalized" + c.las));
     const RasterF dtm = readRasterF(c.out / "dtm.tif");
     const json& r = c.scene["roughness"];
     roughness::EstimateOptions estimate;
@@ -641,7 +647,7 @@ class MeshStage final : public Stage {
     return "first-return DSM, greedy TIN, vertical walls, per-face materials";
   }
   std::vector<fs::path> inputs(const Context& c) const override {
-    return {c.out / "ground.las", c.out / "roughness" / ("material_" + c.band + ".tif"),
+    return {c.out / ("ground" + c.las), c.out / "roughness" / ("material_" + c.band + ".tif"),
             c.out / "roughness" / "sigma_h.tif", c.out / "roughness" / "materials.json",
             c.out / "dtm.tif"};
   }
@@ -652,7 +658,7 @@ class MeshStage final : public Stage {
     return {{"mesh", c.scene["mesh"]}, {"band", c.band}};
   }
   std::string run(Context& c) override {
-    const PointCloud cloud = readCloud(c.out / "ground.las");
+    const PointCloud cloud = readCloud(c.out / ("ground" + c.las));
     const json& m = c.scene["mesh"];
     DsmOptions dsmOptions;
     dsmOptions.resolution = opt<double>(m, "resolution");
@@ -910,7 +916,8 @@ std::vector<StageSummary> runScene(const json& userScene, const fs::path& baseDi
   c.out = resolve(c.scene["output"].get<std::string>());
   const std::string input = c.scene["input"];
   const bool synthetic = input == "synthetic";
-  c.cloud = synthetic ? c.out / "synth" / "cloud.las" : resolve(input);
+  c.las = c.scene["compress"].get<bool>() ? ".laz" : ".las";
+  c.cloud = synthetic ? c.out / "synth" / ("cloud" + c.las) : resolve(input);
   if (!synthetic && !fs::exists(c.cloud)) throw Error(concat(c.cloud.string(), ": no such file"));
   c.acquisition = parseAcquisition(c.scene["acquisition"], c.scene["sensor"]);
   parseSensor(c.scene["sensor"], "sensor");  // fail fast: a bad sensor stops before any stage

@@ -1,0 +1,94 @@
+// End-to-end LAZ: `lisar run` on the Delft AHN3 LAZ tile (no CRS VLR: the scene's crs supplies
+// it) with "compress": true; `lisar info` on LAZ; `lisar translate` LAS <-> LAZ keeping
+// every byte that compression does not change.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "lisar/core/raster.hpp"
+#include "lisar/lidar/io.hpp"
+#include "test_support.hpp"
+
+namespace lisar {
+namespace {
+
+std::string bytesOf(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(LazEndToEnd, RunOnAhn3WithCompressedIntermediates) {
+  LISAR_REQUIRE_DATA(data);
+  test::TempDir dir;
+  const nlohmann::json scene = {
+      {"input", (data / "laz" / "ahn3_cropped_1.laz").string()},
+      {"output", "out"},
+      // EPSG:28992 (RD New): with the compound EPSG:7415 the chain stops at roughness because
+      // the DTM's CRS compares unequal to the cloud's, LAS or LAZ alike (not a LAZ matter).
+      {"crs", "EPSG:28992"},
+      {"compress", true},
+      {"sensor", {{"azimuth_spacing_m", 2.0}, {"range_spacing_m", 2.0}}},
+      {"products", {{"geocode_resolution_m", 2.0}}}};
+  std::ofstream(dir / "scene.json") << scene.dump(2);
+  const auto r = test::runLisar("run " + (dir / "scene.json").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  for (const char* name : {"ground.laz", "normalized.laz"}) {
+    const auto path = dir / "out" / name;
+    ASSERT_TRUE(std::filesystem::exists(path)) << name;
+    const LasHeaderInfo h = readLasHeader(path);
+    EXPECT_GT(h.compressor, 0) << name;
+    EXPECT_EQ(h.pointCount, 640510u) << name;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "ground.las"));
+  const PointCloud normalized = readPointCloud(dir / "out" / "normalized.laz");
+  EXPECT_NE(normalized.findExtra("HeightAboveGround"), nullptr);
+  EXPECT_EQ(normalized.crs.epsg().value_or(0), 28992);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "products" / "geocoded.tif"));
+}
+
+TEST(LazEndToEnd, InfoNamesCompressionAndMissingCrs) {
+  LISAR_REQUIRE_DATA(data);
+  const auto r = test::runLisar("info " + (data / "laz" / "ahn3_cropped_1.laz").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("compression:     LAZ, compressor 2 (point-wise chunked), chunks of 50000 "
+                       "points, 13 chunks"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("crs:             none"), std::string::npos) << r.out;
+  const auto j = test::runLisar("info --json " + (data / "laz" / "1.2-with-color.copc.laz").string());
+  ASSERT_EQ(j.exitCode, 0) << j.err;
+  const auto info = nlohmann::json::parse(j.out);
+  EXPECT_EQ(info["laz"]["compressor"], 3);
+  EXPECT_EQ(info["laz"]["chunk_size"], "variable");
+  EXPECT_EQ(info["point_count"], 1065);
+}
+
+TEST(LazEndToEnd, TranslateKeepsEveryByteCompressionDoesNotChange) {
+  LISAR_REQUIRE_DATA(data);
+  test::TempDir dir;
+  const auto las = data / "las" / "1_4_w_evlr.las";
+  ASSERT_EQ(test::runLisar("translate " + las.string() + " " + (dir / "a.laz").string()).exitCode, 0);
+  ASSERT_EQ(test::runLisar("translate " + (dir / "a.laz").string() + " " + (dir / "b.las").string())
+                .exitCode,
+            0);
+  EXPECT_TRUE(bytesOf(dir / "b.las") == bytesOf(las));  // header, VLRs, EVLRs, records
+  // LASzip's own LAZ of the same file has the same size: the same chunk bytes and table (the
+  // LASzip VLR's version fields and description differ).
+  EXPECT_EQ(std::filesystem::file_size(dir / "a.laz"),
+            std::filesystem::file_size(data / "laz" / "1_4_w_evlr.laz"));
+  // To PLY and back through the point cloud.
+  ASSERT_EQ(test::runLisar("translate " + (dir / "a.laz").string() + " " + (dir / "c.ply").string())
+                .exitCode,
+            0);
+  EXPECT_EQ(readPointCloud(dir / "c.ply").size(), 1000u);
+  const auto bad = test::runLisar("translate " + las.string() + " " + (dir / "x.xyz").string());
+  EXPECT_NE(bad.exitCode, 0);
+  EXPECT_NE(bad.err.find("unknown output extension '.xyz'"), std::string::npos) << bad.err;
+}
+
+}  // namespace
+}  // namespace lisar
