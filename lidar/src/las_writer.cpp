@@ -92,6 +92,9 @@ class LasEncoder {
   int recordLength() const { return recordLength_; }
   // Compressed output: the LASzip VLR goes into the header; returns it.
   laz::LaszipVlr enableLaz() {
+    if (pf_ == 4 || pf_ == 5 || pf_ == 9 || pf_ == 10)
+      fail(concat("cannot write point format ", pf_,
+                  " as LAZ: lisar does not compress waveform packets (write .las)"));
     const laz::LaszipVlr v = laz::LaszipVlr::forPointFormat(pf_, recordLength_);
     laszip_ = v.serialize();
     return v;

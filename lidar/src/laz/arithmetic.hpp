@@ -152,6 +152,7 @@ class Decoder {
       length_ >>= kSymbolLengthShift;
       const std::uint32_t dv = value_ / length_;
       const std::uint32_t t = dv >> m.tableShift_;
+      if (t > m.tableSize_) throw StreamError("corrupt compressed data (symbol out of range)");
       sym = m.table_[t];
       std::uint32_t n = m.table_[t + 1] + 1;
       while (n > sym + 1) {  // bisection within the table's bracket

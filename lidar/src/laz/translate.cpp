@@ -63,6 +63,9 @@ void translateLasFile(const std::filesystem::path& in, const std::filesystem::pa
   }
   const int pf = info.pointFormat;
   const int rl = info.pointRecordLength;
+  if (compress && (pf == 4 || pf == 5 || pf == 9 || pf == 10))
+    throw Error(concat(out.string(), ": cannot write point format ", pf,
+                       " as LAZ: lisar does not compress waveform packets (write .las)"));
   laz::LaszipVlr vlr;
   if (compress) {
     vlr = laz::LaszipVlr::forPointFormat(pf, rl);
