@@ -58,7 +58,7 @@ constexpr std::size_t kBlockPoints = 1 << 16;
 class LasReader {
  public:
   LasReader(const std::filesystem::path& path, const ReadOptions& options)
-      : path_(path), threads_(options.threads) {
+      : path_(path), threads_(options.threads), box_(options.box) {
     file_.reset(std::fopen(path.c_str(), "rb"));
     if (!file_) throw Error(concat(path_.string(), ": cannot open file for reading"));
     if (std::fseek(file_.get(), 0, SEEK_END) != 0)
@@ -266,6 +266,15 @@ class LasReader {
     bool tableFound = false;
     std::vector<laz::ChunkSpan> chunks =
         laz::locateChunks(path_, fileno(file_.get()), vlr, layout, &tableFound);
+    if (box_)
+      for (const auto& r : records_)
+        if (r.userId == "copc" && r.recordId == 1 && !r.extended) {
+          // COPC: only the octree nodes that meet the box are decoded.
+          chunks = laz::copcChunksInBox(path_, fileno(file_.get()), r.data, fileSize_, *box_);
+          info_.pointCount = 0;
+          for (const auto& c : chunks) info_.pointCount += c.points;
+          break;
+        }
     info_.compressor = vlr.compressor;
     info_.lazChunkSize = vlr.chunkSize;
     info_.lazChunkCount = vlr.compressor == laz::kCompressorPointwise ? 0 : chunks.size();
@@ -519,6 +528,7 @@ class LasReader {
   std::vector<unsigned char> buffer_;
   std::uint64_t nextPoint_ = 0;
   int threads_ = 0;
+  std::optional<std::array<double, 4>> box_;
   bool compressed_ = false;
   std::optional<laz::LaszipVlr> laszipVlr_;
   std::uint64_t laszipVlrOffset_ = 0;
@@ -526,6 +536,26 @@ class LasReader {
 };
 
 }  // namespace
+
+// Drops the points outside the x-y box (every attribute array compacted alike).
+static void keepInBox(PointCloud& c, const std::array<double, 4>& box) {
+  const std::size_t n = c.size();
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < n; ++i)
+    if (c.x[i] >= box[0] && c.x[i] <= box[2] && c.y[i] >= box[1] && c.y[i] <= box[3])
+      keep.push_back(i);
+  if (keep.size() == n) return;
+  auto compact = [&](auto& v) {
+    if (v.size() != n) return;
+    for (std::size_t k = 0; k < keep.size(); ++k) v[k] = v[keep[k]];
+    v.resize(keep.size());
+  };
+  compact(c.x), compact(c.y), compact(c.z), compact(c.intensity), compact(c.returnNumber);
+  compact(c.numberOfReturns), compact(c.classification), compact(c.gpsTime);
+  compact(c.scanAngleDeg), compact(c.userData), compact(c.pointSourceId);
+  compact(c.red), compact(c.green), compact(c.blue);
+  for (auto& e : c.extra) compact(e.values);
+}
 
 namespace las {
 
@@ -537,6 +567,7 @@ PointCloud readLasFile(const std::filesystem::path& path, const ReadOptions& opt
   reader.prepare(cloud, n);
   reader.readPoints(n, cloud, 0);
   if (header) *header = reader.info();
+  if (options.box) keepInBox(cloud, *options.box);
   return cloud;
 }
 
@@ -574,6 +605,7 @@ void readLasChunked(const std::filesystem::path& path, std::size_t chunkPoints,
     const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, chunkPoints));
     reader.prepare(chunk, n);
     reader.readPoints(n, chunk, 0);
+    if (options.box) keepInBox(chunk, *options.box);
     sink(chunk);
     left -= n;
   }

@@ -2,6 +2,7 @@
 // byte for byte; header counts and bounds as the LAS twin's.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <map>
 #include <set>
 #include <string>
@@ -128,6 +129,30 @@ TEST(LazDecode, CopcReadsAsLaz14Format7) {
   for (std::size_t i = 0; i < simple.size(); ++i)
     b.insert({simple.gpsTime[i], simple.red[i], simple.green[i], simple.blue[i]});
   EXPECT_EQ(a, b);
+}
+
+TEST(LazDecode, CopcBoxReadDecodesOnlyTheNodesThatMeetTheBox) {
+  LISAR_REQUIRE_DATA(data);
+  const auto path = data / "laz" / "1.2-with-color.copc.laz";
+  const PointCloud all = readPointCloud(path);
+  ReadOptions o;
+  o.box = std::array<double, 4>{635619.85, 848899.70, 636800.0, 850200.0};  // the SW corner
+  const LasHeaderInfo selected = readLasHeader(path, o);  // points in the nodes that meet it
+  const PointCloud box = readPointCloud(path, o);
+  std::multiset<std::tuple<double, double, double>> expected, got;
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (all.x[i] >= (*o.box)[0] && all.x[i] <= (*o.box)[2] && all.y[i] >= (*o.box)[1] &&
+        all.y[i] <= (*o.box)[3])
+      expected.insert({all.x[i], all.y[i], all.z[i]});
+  for (std::size_t i = 0; i < box.size(); ++i) got.insert({box.x[i], box.y[i], box.z[i]});
+  EXPECT_EQ(got, expected);
+  EXPECT_GT(expected.size(), 0u);
+  EXPECT_LT(selected.pointCount, all.size());  // not every node was decoded
+  EXPECT_GE(selected.pointCount, box.size());
+  // readLasChunked with the same box gives the same points.
+  std::size_t streamed = 0;
+  readLasChunked(path, 100, [&](const PointCloud& c) { streamed += c.size(); }, o);
+  EXPECT_EQ(streamed, box.size());
 }
 
 }  // namespace

@@ -140,7 +140,9 @@ TEST(LazEncode, ChunkTableRoundTripsAndMatchesTheSampleFiles) {
     const auto back = laz::decodeChunkTable(t.data() + 8, t.size() - 8, 3, variable);
     for (std::size_t i = 0; i < 3; ++i) {
       EXPECT_EQ(back[i].bytes, chunks[i].bytes);
-      if (variable) EXPECT_EQ(back[i].points, chunks[i].points);
+      if (variable) {
+        EXPECT_EQ(back[i].points, chunks[i].points);
+      }
     }
   }
 }

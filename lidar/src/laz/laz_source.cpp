@@ -4,11 +4,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <deque>
 #include <future>
 #include <thread>
 
 #include "arithmetic.hpp"
+#include "pointwise_items.hpp"
 #include "lisar/core/error.hpp"
 
 namespace lisar::laz {
@@ -123,6 +125,60 @@ std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd,
     chunks.push_back({0, 0, std::min<std::uint64_t>(vlr.chunkSize, layout.pointCount - first),
                       first});
   chunks.front().offset = dataStart;
+  return chunks;
+}
+
+std::vector<ChunkSpan> copcChunksInBox(const std::filesystem::path& path, int fd,
+                                       const std::string& info, std::uint64_t fileSize,
+                                       const std::array<double, 4>& box) {
+  const std::string file = path.string();
+  if (info.size() != 160)
+    throw Error(concat(file, ": COPC info VLR has ", info.size(), " bytes, expected 160"));
+  const auto* p = reinterpret_cast<const std::uint8_t*>(info.data());
+  const double cx = get<double>(p), cy = get<double>(p + 8), half = get<double>(p + 24);
+  const std::uint64_t rootOffset = get<std::uint64_t>(p + 40), rootSize = get<std::uint64_t>(p + 48);
+  if (!(half > 0) || !std::isfinite(cx) || !std::isfinite(cy))
+    throw Error(concat(file, ": COPC info VLR gives a cube of half size ", half));
+  std::vector<ChunkSpan> chunks;
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> pages = {{rootOffset, rootSize}};
+  std::size_t visited = 0;
+  constexpr std::size_t kEntry = 32;
+  while (!pages.empty()) {
+    const auto [offset, size] = pages.back();
+    pages.pop_back();
+    if (++visited > 1000000 || size % kEntry != 0 || offset + size > fileSize || offset > fileSize)
+      throw Error(concat(file, ": COPC hierarchy page at byte offset ", offset, " (", size,
+                         " bytes) is not a whole number of 32-byte entries inside the file"));
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
+    readExact(path, fd, offset, bytes.data(), bytes.size());
+    for (std::size_t e = 0; e < bytes.size(); e += kEntry) {
+      const std::uint8_t* q = bytes.data() + e;
+      const std::int32_t depth = get<std::int32_t>(q), x = get<std::int32_t>(q + 4),
+                         y = get<std::int32_t>(q + 8);
+      const std::uint64_t at = get<std::uint64_t>(q + 16);
+      const std::int32_t byteSize = get<std::int32_t>(q + 24), count = get<std::int32_t>(q + 28);
+      if (depth < 0 || depth > 40) continue;
+      const double cell = 2 * half / std::ldexp(1.0, depth);
+      const double x0 = cx - half + x * cell, y0 = cy - half + y * cell;
+      if (x0 > box[2] || x0 + cell < box[0] || y0 > box[3] || y0 + cell < box[1]) continue;
+      if (count == -1) {
+        pages.push_back({at, std::uint64_t(std::uint32_t(byteSize))});
+      } else if (count > 0) {
+        if (byteSize <= 0 || at + std::uint64_t(byteSize) > fileSize)
+          throw Error(concat(file, ": COPC node ", depth, "-", x, "-", y, "-",
+                             get<std::int32_t>(q + 12), " points at bytes ", at, "+", byteSize,
+                             " outside the file"));
+        chunks.push_back({at, std::uint64_t(byteSize), std::uint64_t(count), 0});
+      }
+    }
+  }
+  std::sort(chunks.begin(), chunks.end(),
+            [](const ChunkSpan& a, const ChunkSpan& b) { return a.offset < b.offset; });
+  std::uint64_t first = 0;
+  for (auto& c : chunks) {
+    c.firstPoint = first;
+    first += c.points;
+  }
   return chunks;
 }
 

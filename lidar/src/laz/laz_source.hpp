@@ -2,7 +2,9 @@
 // Private: streaming access to the point records of a LAZ file. Chunks are located through the
 // chunk table (or, when the writer never wrote one, by decoding them one after the other),
 // then decoded ahead of the reader on worker threads: at most two chunks per thread are held.
+#include <array>
 #include <cstdint>
+#include <string>
 #include <filesystem>
 #include <memory>
 #include <vector>
@@ -32,6 +34,13 @@ struct PointDataLayout {
 std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd,
                                     const LaszipVlr& vlr, const PointDataLayout& layout,
                                     bool* tableFound);
+
+// COPC: the point chunks of the octree nodes whose cube meets the x-y box [xmin, ymin, xmax,
+// ymax] (native units), found through the hierarchy EVLR pages; `info` is the payload of the
+// "copc" info VLR (record 1). Sorted by file offset; firstPoint counts within the selection.
+std::vector<ChunkSpan> copcChunksInBox(const std::filesystem::path& path, int fd,
+                                       const std::string& info, std::uint64_t fileSize,
+                                       const std::array<double, 4>& box);
 
 class LazPointSource {
  public:

@@ -34,6 +34,9 @@ struct ReadOptions {
   std::optional<Crs> crsOverride;  // --crs from the user; used when the file has no CRS
   bool forceCrs = false;           // use crsOverride even when the file has one
   int threads = 0;                 // LAZ decoding threads (0: all cores)
+  // Only the points with xmin <= x <= xmax and ymin <= y <= ymax (native units). In a COPC
+  // file only the octree nodes that meet the box are decoded (through its hierarchy).
+  std::optional<std::array<double, 4>> box;  // xmin, ymin, xmax, ymax
 };
 
 // Reads any supported format (by content, falling back on the extension).
