@@ -29,10 +29,14 @@ std::uint64_t checksum(const std::string& path, int threads) {
   lisar::ReadOptions options;
   options.threads = threads;
   std::uint64_t sum = 0;
-  lisar::readLasRecords(path, 1000, [&](const std::uint8_t* r, std::size_t n) {
-    const lisar::LasHeaderInfo& h = lisar::readLasHeader(path);
-    for (std::size_t i = 0; i < n * std::size_t(h.pointRecordLength); ++i) sum = sum * 31 + r[i];
-  }, options);
+  lisar::readLasRecords(
+      path, 1000,
+      [&](const std::uint8_t* r, std::size_t n) {
+        const lisar::LasHeaderInfo& h = lisar::readLasHeader(path);
+        for (std::size_t i = 0; i < n * std::size_t(h.pointRecordLength); ++i)
+          sum = sum * 31 + r[i];
+      },
+      options);
   return sum;
 }
 

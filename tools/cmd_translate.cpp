@@ -51,8 +51,7 @@ lisar::tools::Action setup(CLI::App& sub) {
   };
 }
 
-lisar::tools::Command reg{"translate",
-                          "Convert a point cloud between LAS, LAZ, PCD and PLY (by extension)",
-                          setup};
+lisar::tools::Command reg{
+    "translate", "Convert a point cloud between LAS, LAZ, PCD and PLY (by extension)", setup};
 
 }  // namespace

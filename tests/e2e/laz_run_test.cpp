@@ -59,7 +59,8 @@ TEST(LazEndToEnd, InfoNamesCompressionAndMissingCrs) {
             std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("crs:             none"), std::string::npos) << r.out;
-  const auto j = test::runLisar("info --json " + (data / "laz" / "1.2-with-color.copc.laz").string());
+  const auto j =
+      test::runLisar("info --json " + (data / "laz" / "1.2-with-color.copc.laz").string());
   ASSERT_EQ(j.exitCode, 0) << j.err;
   const auto info = nlohmann::json::parse(j.out);
   EXPECT_EQ(info["laz"]["compressor"], 3);
@@ -71,7 +72,8 @@ TEST(LazEndToEnd, TranslateKeepsEveryByteCompressionDoesNotChange) {
   LISAR_REQUIRE_DATA(data);
   test::TempDir dir;
   const auto las = data / "las" / "1_4_w_evlr.las";
-  ASSERT_EQ(test::runLisar("translate " + las.string() + " " + (dir / "a.laz").string()).exitCode, 0);
+  ASSERT_EQ(test::runLisar("translate " + las.string() + " " + (dir / "a.laz").string()).exitCode,
+            0);
   ASSERT_EQ(test::runLisar("translate " + (dir / "a.laz").string() + " " + (dir / "b.las").string())
                 .exitCode,
             0);

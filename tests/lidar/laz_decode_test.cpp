@@ -21,11 +21,12 @@ std::string recordsOf(const std::filesystem::path& path, int threads = 0,
   std::string out;
   ReadOptions options;
   options.threads = threads;
-  readLasRecords(path, chunk,
-                 [&](const std::uint8_t* r, std::size_t n) {
-                   out.append(reinterpret_cast<const char*>(r), n * std::size_t(h.pointRecordLength));
-                 },
-                 options, info);
+  readLasRecords(
+      path, chunk,
+      [&](const std::uint8_t* r, std::size_t n) {
+        out.append(reinterpret_cast<const char*>(r), n * std::size_t(h.pointRecordLength));
+      },
+      options, info);
   return out;
 }
 
@@ -42,8 +43,9 @@ void expectTwins(const std::filesystem::path& laz, const std::filesystem::path& 
   if (a != b) {
     std::size_t i = 0;
     while (a[i] == b[i]) ++i;
-    FAIL() << laz << ": first differing byte " << i << " (point " << i / std::size_t(hs.pointRecordLength)
-           << ", byte " << i % std::size_t(hs.pointRecordLength) << " of the record)";
+    FAIL() << laz << ": first differing byte " << i << " (point "
+           << i / std::size_t(hs.pointRecordLength) << ", byte "
+           << i % std::size_t(hs.pointRecordLength) << " of the record)";
   }
 }
 
@@ -151,7 +153,8 @@ TEST(LazDecode, CopcBoxReadDecodesOnlyTheNodesThatMeetTheBox) {
   EXPECT_GE(selected.pointCount, box.size());
   // readLasChunked with the same box gives the same points.
   std::size_t streamed = 0;
-  readLasChunked(path, 100, [&](const PointCloud& c) { streamed += c.size(); }, o);
+  readLasChunked(
+      path, 100, [&](const PointCloud& c) { streamed += c.size(); }, o);
   EXPECT_EQ(streamed, box.size());
 }
 

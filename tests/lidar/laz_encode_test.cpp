@@ -19,11 +19,12 @@ std::string recordsOf(const std::filesystem::path& path, int threads = 0) {
   std::string out;
   ReadOptions options;
   options.threads = threads;
-  readLasRecords(path, 1 << 16,
-                 [&](const std::uint8_t* r, std::size_t n) {
-                   out.append(reinterpret_cast<const char*>(r), n * std::size_t(h.pointRecordLength));
-                 },
-                 options);
+  readLasRecords(
+      path, 1 << 16,
+      [&](const std::uint8_t* r, std::size_t n) {
+        out.append(reinterpret_cast<const char*>(r), n * std::size_t(h.pointRecordLength));
+      },
+      options);
   return out;
 }
 
@@ -38,9 +39,11 @@ std::string roundTrip(const std::string& records, int pointFormat, int recordLen
   for (std::size_t first = 0; first < n; first += chunkPoints) {
     const std::size_t count = std::min(chunkPoints, n - first);
     std::vector<std::uint8_t> bytes;
-    encoder.encode(reinterpret_cast<const std::uint8_t*>(records.data()) + first * rl, count, bytes);
-    const std::size_t used = decoder.decode(bytes.data(), bytes.size(), count,
-                                            reinterpret_cast<std::uint8_t*>(out.data()) + first * rl);
+    encoder.encode(reinterpret_cast<const std::uint8_t*>(records.data()) + first * rl, count,
+                   bytes);
+    const std::size_t used =
+        decoder.decode(bytes.data(), bytes.size(), count,
+                       reinterpret_cast<std::uint8_t*>(out.data()) + first * rl);
     EXPECT_EQ(used, bytes.size()) << "chunk at point " << first;  // a chunk ends where it says
   }
   return out;
@@ -48,9 +51,9 @@ std::string roundTrip(const std::string& records, int pointFormat, int recordLen
 
 TEST(LazEncode, RoundTripsEveryRealFile) {
   LISAR_REQUIRE_DATA(data);
-  for (const char* name : {"autzen_trim.laz", "simple.laz", "extra.laz", "1_4_w_evlr.laz",
-                           "1.2-with-color.copc.laz", "ahn3_cropped_1.laz",
-                           "simple-laszip-compressor-version-1.2r0.laz"}) {
+  for (const char* name :
+       {"autzen_trim.laz", "simple.laz", "extra.laz", "1_4_w_evlr.laz", "1.2-with-color.copc.laz",
+        "ahn3_cropped_1.laz", "simple-laszip-compressor-version-1.2r0.laz"}) {
     const auto path = data / "laz" / name;
     const LasHeaderInfo h = readLasHeader(path);
     const std::string records = recordsOf(path);
@@ -80,7 +83,8 @@ std::string syntheticRecords(int pf, int rl, std::size_t n, unsigned seed) {
     std::memcpy(q + 12, &intensity, 2);
     const int maxReturn = pf >= 6 ? 15 : 7;
     const int nr = 1 + int(rng() % std::uint64_t(maxReturn));
-    const int r = rng() % 9 == 0 ? int(rng() % 16) % (maxReturn + 1) : 1 + int(rng() % std::uint64_t(nr));
+    const int r =
+        rng() % 9 == 0 ? int(rng() % 16) % (maxReturn + 1) : 1 + int(rng() % std::uint64_t(nr));
     t += rng() % 100 == 0 ? 1.0e6 * double(rng() % 5) : (rng() % 3 == 0 ? 0.0 : 1.0e-5);
     if (pf < 6) {
       q[14] = std::uint8_t(r | (nr << 3) | ((rng() & 1) << 6));
@@ -92,7 +96,8 @@ std::string syntheticRecords(int pf, int rl, std::size_t n, unsigned seed) {
       std::memcpy(q + 20, &t, 8);
     } else {
       q[14] = std::uint8_t(r | (nr << 4));
-      q[15] = std::uint8_t((rng() % 16) | ((rng() % 10 == 0 ? rng() % 4 : 0) << 4) | ((rng() & 3) << 6));
+      q[15] = std::uint8_t((rng() % 16) | ((rng() % 10 == 0 ? rng() % 4 : 0) << 4) |
+                           ((rng() & 3) << 6));
       q[16] = std::uint8_t(rng() % 5 == 0 ? rng() : 6);
       q[17] = std::uint8_t(rng() % 256);
       const std::int16_t scan = std::int16_t(rng() % 3 == 0 ? rng() : 100);
@@ -122,8 +127,10 @@ TEST(LazEncode, RoundTripsSyntheticRecordsOfFormats13678) {
   for (int pf : {1, 3, 6, 7, 8}) {
     const int base = pf == 1 ? 28 : pf == 3 ? 34 : pf == 6 ? 30 : pf == 7 ? 36 : 38;
     for (int extra : {0, 3}) {
-      const std::string records = syntheticRecords(pf, base + extra, 20000, unsigned(pf * 10 + extra));
-      EXPECT_TRUE(roundTrip(records, pf, base + extra, 5000) == records) << "format " << pf << " extra " << extra;
+      const std::string records =
+          syntheticRecords(pf, base + extra, 20000, unsigned(pf * 10 + extra));
+      EXPECT_TRUE(roundTrip(records, pf, base + extra, 5000) == records)
+          << "format " << pf << " extra " << extra;
       EXPECT_TRUE(roundTrip(records.substr(0, std::size_t(base + extra)), pf, base + extra) ==
                   records.substr(0, std::size_t(base + extra)))
           << "one point, format " << pf;
@@ -151,8 +158,9 @@ TEST(LazEncode, LaszipVlrIsTheOneLaszipWroteForTheSameLayout) {
   LISAR_REQUIRE_DATA(data);
   // autzen_trim.laz (LASzip 2.2, format 3) and ahn3 (format 1): compressor 2, chunks of 50,000,
   // items POINT10 2, GPSTIME11 2 (, RGB12 2). The version fields name the writer and differ.
-  for (auto [name, pf, rl] : {std::tuple{"autzen_trim.laz", 3, 34}, std::tuple{"ahn3_cropped_1.laz", 1, 28},
-                              std::tuple{"extra.laz", 3, 61}}) {
+  for (auto [name, pf, rl] :
+       {std::tuple{"autzen_trim.laz", 3, 34}, std::tuple{"ahn3_cropped_1.laz", 1, 28},
+        std::tuple{"extra.laz", 3, 61}}) {
     const std::string bytes = test::readBytes(data / "laz" / name);
     const auto at = bytes.find("laszip encoded");
     ASSERT_NE(at, std::string::npos);

@@ -15,7 +15,8 @@ std::string outcome(const std::filesystem::path& path, int threads) {
     ReadOptions o;
     o.threads = threads;
     std::size_t n = 0;
-    readLasRecords(path, 333, [&](const std::uint8_t*, std::size_t k) { n += k; }, o);
+    readLasRecords(
+        path, 333, [&](const std::uint8_t*, std::size_t k) { n += k; }, o);
     return "read " + std::to_string(n);
   } catch (const Error& e) {
     EXPECT_EQ(std::string(e.what()).rfind(path.string(), 0), 0u) << e.what();

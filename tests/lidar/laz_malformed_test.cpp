@@ -9,10 +9,10 @@
 namespace lisar {
 namespace {
 
+using test::errorOf;
 using test::peek;
 using test::readBytes;
 using test::writeBytes;
-using test::errorOf;
 
 class LazMalformed : public ::testing::Test {
  protected:
@@ -93,7 +93,8 @@ TEST_F(LazMalformed, NothingHalfWrittenOnAFailedTranslate) {
   std::string bytes = validLaz();
   bytes.resize(bytes.size() - 2000);
   writeBytes(dir_ / "bad.laz", bytes);
-  EXPECT_FALSE(errorOf([&] { translateLasFile(dir_ / "bad.laz", dir_ / "out.las", false); }).empty());
+  EXPECT_FALSE(
+      errorOf([&] { translateLasFile(dir_ / "bad.laz", dir_ / "out.las", false); }).empty());
   EXPECT_FALSE(std::filesystem::exists(dir_ / "out.las"));
 }
 

@@ -15,14 +15,22 @@
 namespace lisar::laz {
 
 inline constexpr std::uint8_t kReturnMap6[16][16] = {
-    {0, 1, 2, 3, 4, 5, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5}, {1, 0, 1, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3},
-    {2, 1, 2, 4, 4, 4, 4, 4, 4, 4, 4, 3, 3, 3, 3, 3}, {3, 3, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
-    {4, 3, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4}, {5, 3, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
-    {3, 3, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4}, {4, 3, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4},
-    {4, 3, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4}, {5, 3, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4},
-    {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4}, {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 4, 4, 4},
-    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5, 4, 4}, {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5, 4},
-    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5}, {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5}};
+    {0, 1, 2, 3, 4, 5, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5},
+    {1, 0, 1, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3},
+    {2, 1, 2, 4, 4, 4, 4, 4, 4, 4, 4, 3, 3, 3, 3, 3},
+    {3, 3, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+    {4, 3, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+    {5, 3, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+    {3, 3, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4},
+    {4, 3, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4},
+    {4, 3, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4},
+    {5, 3, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4},
+    {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4},
+    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 4, 4, 4},
+    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5, 4, 4},
+    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5, 4},
+    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5},
+    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5}};
 inline std::uint8_t returnLevel8(int n, int r) {
   const int d = n > r ? n - r : r - n;
   return std::uint8_t(d > 7 ? 7 : d);  // |n - r| capped at 7 (the table of the specification)
@@ -98,7 +106,18 @@ class LazyModel {
 };
 
 // The nine layers of POINT14, in file order.
-enum Layer14 { kXy, kZ, kClass, kFlags, kIntensity, kScanAngle, kUserData, kSource, kGps, kLayers14 };
+enum Layer14 {
+  kXy,
+  kZ,
+  kClass,
+  kFlags,
+  kIntensity,
+  kScanAngle,
+  kUserData,
+  kSource,
+  kGps,
+  kLayers14
+};
 
 class Point14Codec {
  public:
@@ -180,9 +199,15 @@ class Point14Codec {
     const int n = (changed & 4) ? int(xy.symbol(c->numberOfReturns[lastN].get())) : lastN;
     int r;
     switch (changed & 3) {
-      case 0: r = lastR; break;
-      case 1: r = (lastR + 1) % 16; break;
-      case 2: r = (lastR + 15) % 16; break;
+      case 0:
+        r = lastR;
+        break;
+      case 1:
+        r = (lastR + 1) % 16;
+        break;
+      case 2:
+        r = (lastR + 15) % 16;
+        break;
       default:
         r = gpsChanged ? int(xy.symbol(c->returnNumber[lastR].get()))
                        : (lastR + int(xy.symbol(c->returnNumberGpsSame)) + 2) % 16;
@@ -193,7 +218,8 @@ class Point14Codec {
     if (present[kZ]) {
       const std::uint32_t k = (c->dx.k() + c->dy.k()) / 2;
       const int l = returnLevel8(n, r);
-      last.z = c->z.code(dec[kZ], c->lastZ[l], 0, std::uint32_t(n == 1) + (k < 18 ? (k & ~1u) : 18));
+      last.z =
+          c->z.code(dec[kZ], c->lastZ[l], 0, std::uint32_t(n == 1) + (k < 18 ? (k & ~1u) : 18));
       c->lastZ[l] = last.z;
     }
     if (present[kClass]) {
@@ -207,11 +233,13 @@ class Point14Codec {
     }
     if (present[kIntensity]) {
       const unsigned idx = (cpr << 1) | unsigned(gpsChanged);
-      last.intensity = std::uint16_t(c->intensity.code(dec[kIntensity], c->lastIntensity[idx], 0, cpr));
+      last.intensity =
+          std::uint16_t(c->intensity.code(dec[kIntensity], c->lastIntensity[idx], 0, cpr));
       c->lastIntensity[idx] = last.intensity;
     }
     if (present[kScanAngle] && scanChanged)
-      last.scanAngle = std::uint16_t(c->scanAngle.code(dec[kScanAngle], last.scanAngle, 0, gpsChanged));
+      last.scanAngle =
+          std::uint16_t(c->scanAngle.code(dec[kScanAngle], last.scanAngle, 0, gpsChanged));
     if (present[kUserData])
       last.userData = std::uint8_t(dec[kUserData].symbol(c->userData[last.userData / 4].get()));
     if (present[kSource] && sourceChanged)
@@ -238,9 +266,9 @@ class Point14Codec {
     const bool gpsChanged = last->gpsTime != cur.gpsTime;
     const bool scanChanged = last->scanAngle != cur.scanAngle;
     const int lastN = last->n(), lastR = last->r(), n = cur.n(), r = cur.r();
-    std::uint32_t changed = (std::uint32_t(channelChanged) << 6) | (std::uint32_t(sourceChanged) << 5) |
-                            (std::uint32_t(gpsChanged) << 4) | (std::uint32_t(scanChanged) << 3) |
-                            (std::uint32_t(n != lastN) << 2);
+    std::uint32_t changed = (std::uint32_t(channelChanged) << 6) |
+                            (std::uint32_t(sourceChanged) << 5) | (std::uint32_t(gpsChanged) << 4) |
+                            (std::uint32_t(scanChanged) << 3) | (std::uint32_t(n != lastN) << 2);
     if (r != lastR) changed |= r == (lastR + 1) % 16 ? 1 : r == (lastR + 15) % 16 ? 2 : 3;
     Encoder& xy = enc[kXy];
     xy.symbol(c->changed[lpr], changed);
@@ -309,7 +337,8 @@ class Point14Codec {
     c.last.x = wrapAdd(c.last.x, diff);
     c.xMedian[idx].add(diff);
     const std::uint32_t k = c.dx.k();
-    diff = c.dy.code(xy, c.yMedian[idx].get(), 0, std::uint32_t(n == 1) + (k < 20 ? (k & ~1u) : 20));
+    diff =
+        c.dy.code(xy, c.yMedian[idx].get(), 0, std::uint32_t(n == 1) + (k < 20 ? (k & ~1u) : 20));
     c.last.y = wrapAdd(c.last.y, diff);
     c.yMedian[idx].add(diff);
   }
@@ -577,7 +606,8 @@ class Rgb14Codec {
 
 class Byte14Codec {
  public:
-  explicit Byte14Codec(int count) : n_(std::size_t(count)), layerSizes(n_), present(n_), dec(n_), encoded(n_) {
+  explicit Byte14Codec(int count)
+      : n_(std::size_t(count)), layerSizes(n_), present(n_), dec(n_), encoded(n_) {
     for (auto& l : last_) l.assign(n_, 0);
   }
   std::size_t n_;
@@ -625,9 +655,7 @@ class Byte14Codec {
   }
 
  private:
-  void startModels(int context) {
-    models_[context].assign(n_, SymbolModel(256));
-  }
+  void startModels(int context) { models_[context].assign(n_, SymbolModel(256)); }
   std::array<bool, 4> used_{};
   int lastContext_ = 0, lastIndex_ = 0;
   std::array<std::vector<SymbolModel>, 4> models_;
@@ -665,8 +693,8 @@ class LayeredCodec {
     const std::uint32_t stored = get<std::uint32_t>(data + at);
     at += 4;
     if (stored != count)
-      throw StreamError("the chunk holds " + std::to_string(stored) + " points, the chunk table says " +
-                        std::to_string(count));
+      throw StreamError("the chunk holds " + std::to_string(stored) +
+                        " points, the chunk table says " + std::to_string(count));
     std::vector<std::uint32_t*> sizes;
     for (auto& s : point_.layerSizes) sizes.push_back(&s);
     if (rgb_)
@@ -684,13 +712,17 @@ class LayeredCodec {
       at += bytes;
       return bytes != 0;
     };
-    for (int l = 0; l < kLayers14; ++l) point_.present[l] = open(point_.dec[l], point_.layerSizes[l]);
+    for (int l = 0; l < kLayers14; ++l)
+      point_.present[l] = open(point_.dec[l], point_.layerSizes[l]);
     if (rgb_)
       for (int i = 0; i < rgb_->layers(); ++i)
-        rgb_->present[std::size_t(i)] = open(rgb_->dec[std::size_t(i)], rgb_->layerSizes[std::size_t(i)]);
+        rgb_->present[std::size_t(i)] =
+            open(rgb_->dec[std::size_t(i)], rgb_->layerSizes[std::size_t(i)]);
     if (bytes_)
-      for (std::size_t i = 0; i < bytes_->n_; ++i) bytes_->present[i] = open(bytes_->dec[i], bytes_->layerSizes[i]);
-    if (!point_.present[kXy] && count > 1) throw StreamError("the chunk's coordinate layer is empty");
+      for (std::size_t i = 0; i < bytes_->n_; ++i)
+        bytes_->present[i] = open(bytes_->dec[i], bytes_->layerSizes[i]);
+    if (!point_.present[kXy] && count > 1)
+      throw StreamError("the chunk's coordinate layer is empty");
     int context = point_.init(out + pointOffset_);
     if (rgb_) {
       rgb_->init(out + rgbOffset_, context);
@@ -754,12 +786,14 @@ class LayeredCodec {
                  reinterpret_cast<const std::uint8_t*>(&size) + 4);
       layers.push_back(&bytes);
     };
-    for (int l = 0; l < kLayers14; ++l) finish(pe[std::size_t(l)], point_.encoded[l], point_.present[l] && count > 1);
+    for (int l = 0; l < kLayers14; ++l)
+      finish(pe[std::size_t(l)], point_.encoded[l], point_.present[l] && count > 1);
     if (rgb_)
       for (int i = 0; i < rgb_->layers(); ++i)
         finish(re[std::size_t(i)], rgb_->encoded[std::size_t(i)], rgb_->present[std::size_t(i)]);
     if (bytes_)
-      for (std::size_t i = 0; i < bytes_->n_; ++i) finish(be[i], bytes_->encoded[i], bytes_->present[i]);
+      for (std::size_t i = 0; i < bytes_->n_; ++i)
+        finish(be[i], bytes_->encoded[i], bytes_->present[i]);
     for (const auto* l : layers) out.insert(out.end(), l->begin(), l->end());
   }
 

@@ -12,22 +12,38 @@ namespace lisar::laz {
 
 const char* itemName(std::uint16_t type) {
   switch (type) {
-    case kByte: return "BYTE";
-    case 1: return "SHORT";
-    case 2: return "INT";
-    case 3: return "LONG";
-    case 4: return "FLOAT";
-    case 5: return "DOUBLE";
-    case kPoint10: return "POINT10";
-    case kGpsTime11: return "GPSTIME11";
-    case kRgb12: return "RGB12";
-    case kWavePacket13: return "WAVEPACKET13";
-    case kPoint14: return "POINT14";
-    case kRgb14: return "RGB14";
-    case kRgbNir14: return "RGBNIR14";
-    case kWavePacket14: return "WAVEPACKET14";
-    case kByte14: return "BYTE14";
-    default: return "unknown";
+    case kByte:
+      return "BYTE";
+    case 1:
+      return "SHORT";
+    case 2:
+      return "INT";
+    case 3:
+      return "LONG";
+    case 4:
+      return "FLOAT";
+    case 5:
+      return "DOUBLE";
+    case kPoint10:
+      return "POINT10";
+    case kGpsTime11:
+      return "GPSTIME11";
+    case kRgb12:
+      return "RGB12";
+    case kWavePacket13:
+      return "WAVEPACKET13";
+    case kPoint14:
+      return "POINT14";
+    case kRgb14:
+      return "RGB14";
+    case kRgbNir14:
+      return "RGBNIR14";
+    case kWavePacket14:
+      return "WAVEPACKET14";
+    case kByte14:
+      return "BYTE14";
+    default:
+      return "unknown";
   }
 }
 
@@ -58,7 +74,8 @@ LaszipVlr LaszipVlr::parse(std::string_view payload) {
                              std::to_string(payload.size()) + " bytes");
   for (std::uint16_t i = 0; i < n; ++i) {
     const std::uint8_t* q = p + kVlrFixedSize + kItemSize * i;
-    v.items.push_back({get<std::uint16_t>(q), get<std::uint16_t>(q + 2), get<std::uint16_t>(q + 4)});
+    v.items.push_back(
+        {get<std::uint16_t>(q), get<std::uint16_t>(q + 2), get<std::uint16_t>(q + 4)});
   }
   if (v.compressor < kCompressorPointwise || v.compressor > kCompressorLayeredChunked)
     throw std::runtime_error("LASzip VLR names compressor " + std::to_string(v.compressor) +
@@ -130,14 +147,38 @@ std::string checkItems(const LaszipVlr& vlr, int pointFormat, int recordLength) 
     int size = -1;
     bool known = false;
     switch (it.type) {
-      case kPoint10: size = 20; known = !layered && (it.version == 1 || it.version == 2); break;
-      case kGpsTime11: size = 8; known = !layered && (it.version == 1 || it.version == 2); break;
-      case kRgb12: size = 6; known = !layered && (it.version == 1 || it.version == 2); break;
-      case kByte: size = it.size; known = !layered && (it.version == 1 || it.version == 2); break;
-      case kPoint14: size = 30; known = layered && it.version == 3; break;
-      case kRgb14: size = 6; known = layered && it.version == 3; break;
-      case kRgbNir14: size = 8; known = layered && it.version == 3; break;
-      case kByte14: size = it.size; known = layered && it.version == 3; break;
+      case kPoint10:
+        size = 20;
+        known = !layered && (it.version == 1 || it.version == 2);
+        break;
+      case kGpsTime11:
+        size = 8;
+        known = !layered && (it.version == 1 || it.version == 2);
+        break;
+      case kRgb12:
+        size = 6;
+        known = !layered && (it.version == 1 || it.version == 2);
+        break;
+      case kByte:
+        size = it.size;
+        known = !layered && (it.version == 1 || it.version == 2);
+        break;
+      case kPoint14:
+        size = 30;
+        known = layered && it.version == 3;
+        break;
+      case kRgb14:
+        size = 6;
+        known = layered && it.version == 3;
+        break;
+      case kRgbNir14:
+        size = 8;
+        known = layered && it.version == 3;
+        break;
+      case kByte14:
+        size = it.size;
+        known = layered && it.version == 3;
+        break;
       case kWavePacket13:
       case kWavePacket14:
         return what + ": waveform packets are not supported by lisar's LAZ decoder";
@@ -153,8 +194,7 @@ std::string checkItems(const LaszipVlr& vlr, int pointFormat, int recordLength) 
       return what + " must be the first item";
     total += it.size;
   }
-  if (vlr.items.empty() ||
-      (vlr.items[0].type != kPoint10 && vlr.items[0].type != kPoint14))
+  if (vlr.items.empty() || (vlr.items[0].type != kPoint10 && vlr.items[0].type != kPoint14))
     return "the LASzip VLR's first item is not POINT10 or POINT14";
   if ((vlr.items[0].type == kPoint14) != (pointFormat >= 6))
     return std::string("the LASzip VLR's ") + itemName(vlr.items[0].type) +
@@ -175,8 +215,7 @@ std::vector<ChunkEntry> decodeChunkTable(const std::uint8_t* data, std::size_t s
   ChunkEntry prev;
   for (std::uint32_t i = 0; i < count; ++i) {
     ChunkEntry e;
-    if (withPointCounts)
-      e.points = std::uint32_t(ic.code(dec, std::int32_t(prev.points), 0, 0));
+    if (withPointCounts) e.points = std::uint32_t(ic.code(dec, std::int32_t(prev.points), 0, 0));
     e.bytes = std::uint32_t(ic.code(dec, std::int32_t(prev.bytes), 0, 1));
     chunks.push_back(e);
     prev = e;
@@ -222,14 +261,22 @@ ChunkCodec::ChunkCodec(const LaszipVlr& vlr, int recordLength) : impl_(std::make
     std::unique_ptr<ItemCodec> c;
     const bool v1 = it.version == 1;
     switch (it.type) {
-      case kPoint10: c = v1 ? std::unique_ptr<ItemCodec>(std::make_unique<Point10V1>())
-                            : std::make_unique<Point10V2>(); break;
-      case kGpsTime11: c = v1 ? std::unique_ptr<ItemCodec>(std::make_unique<GpsTime11V1>())
-                              : std::make_unique<GpsTime11V2>(); break;
-      case kRgb12: c = v1 ? std::unique_ptr<ItemCodec>(std::make_unique<Rgb12V1>())
-                          : std::make_unique<Rgb12V2>(); break;
-      default: c = v1 ? std::unique_ptr<ItemCodec>(std::make_unique<ByteV1>(it.size))
-                      : std::make_unique<ByteV2>(it.size); break;
+      case kPoint10:
+        c = v1 ? std::unique_ptr<ItemCodec>(std::make_unique<Point10V1>())
+               : std::make_unique<Point10V2>();
+        break;
+      case kGpsTime11:
+        c = v1 ? std::unique_ptr<ItemCodec>(std::make_unique<GpsTime11V1>())
+               : std::make_unique<GpsTime11V2>();
+        break;
+      case kRgb12:
+        c = v1 ? std::unique_ptr<ItemCodec>(std::make_unique<Rgb12V1>())
+               : std::make_unique<Rgb12V2>();
+        break;
+      default:
+        c = v1 ? std::unique_ptr<ItemCodec>(std::make_unique<ByteV1>(it.size))
+               : std::make_unique<ByteV2>(it.size);
+        break;
     }
     m.items.push_back(std::move(c));
     m.offsets.push_back(offset);

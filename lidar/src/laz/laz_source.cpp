@@ -10,8 +10,8 @@
 #include <thread>
 
 #include "arithmetic.hpp"
-#include "pointwise_items.hpp"
 #include "lisar/core/error.hpp"
+#include "pointwise_items.hpp"
 
 namespace lisar::laz {
 
@@ -37,16 +37,15 @@ std::size_t tableReadSize(std::uint32_t count, std::uint64_t available) {
 
 }  // namespace
 
-std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd,
-                                    const LaszipVlr& vlr, const PointDataLayout& layout,
-                                    bool* tableFound) {
+std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd, const LaszipVlr& vlr,
+                                    const PointDataLayout& layout, bool* tableFound) {
   std::vector<ChunkSpan> chunks;
   *tableFound = false;
   const std::string file = path.string();
   if (layout.pointCount == 0) return chunks;
   if (vlr.compressor == kCompressorPointwise) {
-    chunks.push_back({layout.offsetToPoints, layout.pointsEnd - layout.offsetToPoints,
-                      layout.pointCount, 0});
+    chunks.push_back(
+        {layout.offsetToPoints, layout.pointsEnd - layout.offsetToPoints, layout.pointCount, 0});
     *tableFound = true;  // one stream, its extent known
     return chunks;
   }
@@ -80,8 +79,8 @@ std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd,
                          " chunks, more than the ", layout.pointCount, " points in ",
                          std::uint64_t(tableOffset) - dataStart, " bytes can fill"));
     if (!variable)  // only the chunks the points need are read
-      count = std::uint32_t(std::min<std::uint64_t>(
-          count, (layout.pointCount + vlr.chunkSize - 1) / vlr.chunkSize));
+      count = std::uint32_t(
+          std::min<std::uint64_t>(count, (layout.pointCount + vlr.chunkSize - 1) / vlr.chunkSize));
     const std::uint64_t available = layout.fileSize - std::uint64_t(tableOffset) - 8;
     std::vector<std::uint8_t> bytes(tableReadSize(count, available));
     readExact(path, fd, std::uint64_t(tableOffset) + 8, bytes.data(), bytes.size());
@@ -119,11 +118,12 @@ std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd,
     return chunks;
   }
   if (variable)
-    throw Error(concat(file, ": this LAZ file has variable-sized chunks but no chunk table "
-                             "(the writer was interrupted?); its chunks cannot be found"));
+    throw Error(concat(file,
+                       ": this LAZ file has variable-sized chunks but no chunk table "
+                       "(the writer was interrupted?); its chunks cannot be found"));
   for (std::uint64_t first = 0; first < layout.pointCount; first += vlr.chunkSize)
-    chunks.push_back({0, 0, std::min<std::uint64_t>(vlr.chunkSize, layout.pointCount - first),
-                      first});
+    chunks.push_back(
+        {0, 0, std::min<std::uint64_t>(vlr.chunkSize, layout.pointCount - first), first});
   chunks.front().offset = dataStart;
   return chunks;
 }
@@ -136,7 +136,8 @@ std::vector<ChunkSpan> copcChunksInBox(const std::filesystem::path& path, int fd
     throw Error(concat(file, ": COPC info VLR has ", info.size(), " bytes, expected 160"));
   const auto* p = reinterpret_cast<const std::uint8_t*>(info.data());
   const double cx = get<double>(p), cy = get<double>(p + 8), half = get<double>(p + 24);
-  const std::uint64_t rootOffset = get<std::uint64_t>(p + 40), rootSize = get<std::uint64_t>(p + 48);
+  const std::uint64_t rootOffset = get<std::uint64_t>(p + 40),
+                      rootSize = get<std::uint64_t>(p + 48);
   if (!(half > 0) || !std::isfinite(cx) || !std::isfinite(cy))
     throw Error(concat(file, ": COPC info VLR gives a cube of half size ", half));
   std::vector<ChunkSpan> chunks;
@@ -215,8 +216,8 @@ struct LazPointSource::Impl {
     if (s.offset + size > layout.fileSize) bytes.resize(std::size_t(layout.fileSize - s.offset));
     readExact(path, fd, s.offset, bytes.data(), bytes.size());
     try {
-      const std::size_t used = codec.decode(bytes.data(), bytes.size(), std::size_t(s.points),
-                                            d.records.data());
+      const std::size_t used =
+          codec.decode(bytes.data(), bytes.size(), std::size_t(s.points), d.records.data());
       d.end = s.offset + used;
     } catch (const StreamError& e) {
       throw Error(concat(path.string(), ": chunk ", index, " (points ", s.firstPoint, "-",

@@ -4,9 +4,9 @@
 // then decoded ahead of the reader on worker threads: at most two chunks per thread are held.
 #include <array>
 #include <cstdint>
-#include <string>
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "laz.hpp"
@@ -31,9 +31,8 @@ struct PointDataLayout {
 // Where each chunk lies. Throws lisar::Error naming the file on a chunk table that cannot be
 // right (chunks past the table, fewer points than the header says). `tableFound` says whether
 // the file has a chunk table (false: chunks of unknown size, found by decoding).
-std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd,
-                                    const LaszipVlr& vlr, const PointDataLayout& layout,
-                                    bool* tableFound);
+std::vector<ChunkSpan> locateChunks(const std::filesystem::path& path, int fd, const LaszipVlr& vlr,
+                                    const PointDataLayout& layout, bool* tableFound);
 
 // COPC: the point chunks of the octree nodes whose cube meets the x-y box [xmin, ymin, xmax,
 // ymax] (native units), found through the hierarchy EVLR pages; `info` is the payload of the

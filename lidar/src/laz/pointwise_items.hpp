@@ -32,8 +32,9 @@ inline std::int32_t wrapAdd(std::int32_t a, std::int32_t b) {
 // to one of 16 contexts, and to the level of penetration (n - r, up to 7). Entries outside
 // 1 <= r <= n keep files with unusual numbering in their own contexts.
 inline constexpr std::uint8_t kReturnMap[8][8] = {
-    {15, 14, 13, 12, 11, 10, 9, 8}, {14, 0, 1, 3, 6, 10, 10, 9},   {13, 1, 2, 4, 7, 11, 11, 10},
-    {12, 3, 4, 5, 8, 12, 12, 11},   {11, 6, 7, 8, 9, 13, 13, 12},  {10, 10, 11, 12, 13, 14, 14, 13},
+    {15, 14, 13, 12, 11, 10, 9, 8},  {14, 0, 1, 3, 6, 10, 10, 9},
+    {13, 1, 2, 4, 7, 11, 11, 10},    {12, 3, 4, 5, 8, 12, 12, 11},
+    {11, 6, 7, 8, 9, 13, 13, 12},    {10, 10, 11, 12, 13, 14, 14, 13},
     {9, 10, 11, 12, 13, 14, 15, 14}, {8, 9, 10, 11, 12, 13, 14, 15}};
 inline constexpr std::uint8_t kReturnLevel[8][8] = {
     {0, 1, 2, 3, 4, 5, 6, 7}, {1, 0, 1, 2, 3, 4, 5, 6}, {2, 1, 0, 1, 2, 3, 4, 5},
@@ -207,11 +208,12 @@ class Point10V2 : public SymmetricItem<Point10V2> {
             std::uint8_t(c.symbol(classification_[last_.classification], cur.classification));
       if (changed & 4) {
         const std::uint32_t delta = std::uint8_t(cur.scanAngle - last_.scanAngle);
-        last_.scanAngle = std::int8_t(
-            std::uint8_t(last_.scanAngle) +
-            std::uint8_t(c.symbol(scanAngle_[(last_.bits >> 6) & 1], delta)));
+        last_.scanAngle =
+            std::int8_t(std::uint8_t(last_.scanAngle) +
+                        std::uint8_t(c.symbol(scanAngle_[(last_.bits >> 6) & 1], delta)));
       }
-      if (changed & 2) last_.userData = std::uint8_t(c.symbol(userData_[last_.userData], cur.userData));
+      if (changed & 2)
+        last_.userData = std::uint8_t(c.symbol(userData_[last_.userData], cur.userData));
       if (changed & 1)
         last_.pointSourceId =
             std::uint16_t(icPointSourceId_.code(c, last_.pointSourceId, cur.pointSourceId, 0));
@@ -296,7 +298,8 @@ class Point10V1 : public SymmetricItem<Point10V1> {
     if (changed & 4)
       last_.scanAngle =
           std::int8_t(icScanAngle_.code(c, last_.scanAngle, cur.scanAngle, k < 3 ? 1 : 0));
-    if (changed & 2) last_.userData = std::uint8_t(c.symbol(userData_[last_.userData], cur.userData));
+    if (changed & 2)
+      last_.userData = std::uint8_t(c.symbol(userData_[last_.userData], cur.userData));
     if (changed & 1)
       last_.pointSourceId =
           std::uint16_t(icPointSourceId_.code(c, last_.pointSourceId, cur.pointSourceId, 0));
@@ -537,7 +540,8 @@ class GpsTime11V2 : public ItemCodec {
   // Index of another sequence whose last time is within 32 bits of t, or 0.
   unsigned otherSequence(std::int64_t t) const {
     for (unsigned i = 1; i < 4; ++i) {
-      const std::int64_t d = std::int64_t(std::uint64_t(t) - std::uint64_t(times_[(last_ + i) & 3]));
+      const std::int64_t d =
+          std::int64_t(std::uint64_t(t) - std::uint64_t(times_[(last_ + i) & 3]));
       if (d == std::int32_t(d)) return i;
     }
     return 0;
@@ -583,7 +587,8 @@ class GpsTime11V2 : public ItemCodec {
       }
       if (fits) {
         const float ratio = std::clamp(float(d32) / float(diffs_[last_]), -1e6f, 1e6f);
-        const std::int32_t multi = ratio >= 0 ? std::int32_t(ratio + 0.5f) : std::int32_t(ratio - 0.5f);
+        const std::int32_t multi =
+            ratio >= 0 ? std::int32_t(ratio + 0.5f) : std::int32_t(ratio - 0.5f);
         if (multi == 1) {
           enc.symbol(multi_, 1);
           ic_.code(enc, diffs_[last_], d32, 1);
@@ -687,8 +692,8 @@ class Rgb12V1 : public SymmetricItem<Rgb12V1> {
 
 // Version 2: green and blue are predicted from red's change; bit 6 says the colour is not grey.
 struct Rgb12V2Models {
-  SymbolModel byteUsed{128}, redLow{256}, redHigh{256}, greenLow{256}, greenHigh{256},
-      blueLow{256}, blueHigh{256};
+  SymbolModel byteUsed{128}, redLow{256}, redHigh{256}, greenLow{256}, greenHigh{256}, blueLow{256},
+      blueHigh{256};
 };
 inline std::uint8_t clampByte(int v) { return std::uint8_t(std::clamp(v, 0, 255)); }
 
@@ -717,12 +722,14 @@ inline Rgb decodeRgb12V2(Decoder& dec, Rgb12V2Models& m, const Rgb& last) {
     }
     diff = (out.r >> 8) - (last.r >> 8);
     if (sym & 8)
-      out.g |= std::uint16_t(std::uint8_t(dec.symbol(m.greenHigh) + clampByte(diff + (last.g >> 8))) << 8);
+      out.g |= std::uint16_t(std::uint8_t(dec.symbol(m.greenHigh) + clampByte(diff + (last.g >> 8)))
+                             << 8);
     else
       out.g |= last.g & 0xFF00;
     if (sym & 32) {
       diff = (diff + (out.g >> 8) - (last.g >> 8)) / 2;
-      out.b |= std::uint16_t(std::uint8_t(dec.symbol(m.blueHigh) + clampByte(diff + (last.b >> 8))) << 8);
+      out.b |= std::uint16_t(std::uint8_t(dec.symbol(m.blueHigh) + clampByte(diff + (last.b >> 8)))
+                             << 8);
     } else {
       out.b |= last.b & 0xFF00;
     }

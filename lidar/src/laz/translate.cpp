@@ -40,12 +40,13 @@ void translateLasFile(const std::filesystem::path& in, const std::filesystem::pa
   std::uint64_t at = std::uint64_t(info.headerSize);
   for (std::uint32_t i = 0; i < info.vlrCount; ++i) {
     std::string vh = readRange(in, f.get(), at, las::kVlrHeaderSize);
-    const auto length = las::load<std::uint16_t>(reinterpret_cast<const unsigned char*>(vh.data()) + 20);
+    const auto length =
+        las::load<std::uint16_t>(reinterpret_cast<const unsigned char*>(vh.data()) + 20);
     const std::string record = vh + readRange(in, f.get(), at + las::kVlrHeaderSize, length);
-    const bool laszip = las::fixedString(reinterpret_cast<const unsigned char*>(vh.data()) + 2, 16) ==
-                            laz::kLaszipUserId &&
-                        las::load<std::uint16_t>(reinterpret_cast<const unsigned char*>(vh.data()) + 18) ==
-                            laz::kLaszipRecordId;
+    const bool laszip = las::fixedString(reinterpret_cast<const unsigned char*>(vh.data()) + 2,
+                                         16) == laz::kLaszipUserId &&
+                        las::load<std::uint16_t>(reinterpret_cast<const unsigned char*>(vh.data()) +
+                                                 18) == laz::kLaszipRecordId;
     if (!laszip) {
       vlrs += record;
       ++vlrCount;
@@ -100,7 +101,8 @@ void translateLasFile(const std::filesystem::path& in, const std::filesystem::pa
   if (compress) {
     const std::int64_t placeholder = -1;
     put(&placeholder, 8);
-    const int workers = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    const int workers =
+        threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
     std::deque<std::future<std::vector<std::uint8_t>>> pending;
     auto writeOldest = [&] {
       const std::vector<std::uint8_t> bytes = pending.front().get();
@@ -111,17 +113,20 @@ void translateLasFile(const std::filesystem::path& in, const std::filesystem::pa
     };
     ReadOptions options;
     options.threads = threads;
-    readLasRecords(in, vlr.chunkSize, [&](const std::uint8_t* records, std::size_t n) {
-      chunks.push_back({n, 0});
-      std::vector<std::uint8_t> copy(records, records + n * std::size_t(rl));
-      pending.push_back(std::async(workers > 1 ? std::launch::async : std::launch::deferred,
-                                   [copy = std::move(copy), n, vlr, rl] {
-                                     std::vector<std::uint8_t> bytes;
-                                     laz::ChunkCodec(vlr, rl).encode(copy.data(), n, bytes);
-                                     return bytes;
-                                   }));
-      while (pending.size() > std::size_t(workers > 1 ? 2 * workers : 0)) writeOldest();
-    }, options);
+    readLasRecords(
+        in, vlr.chunkSize,
+        [&](const std::uint8_t* records, std::size_t n) {
+          chunks.push_back({n, 0});
+          std::vector<std::uint8_t> copy(records, records + n * std::size_t(rl));
+          pending.push_back(std::async(workers > 1 ? std::launch::async : std::launch::deferred,
+                                       [copy = std::move(copy), n, vlr, rl] {
+                                         std::vector<std::uint8_t> bytes;
+                                         laz::ChunkCodec(vlr, rl).encode(copy.data(), n, bytes);
+                                         return bytes;
+                                       }));
+          while (pending.size() > std::size_t(workers > 1 ? 2 * workers : 0)) writeOldest();
+        },
+        options);
     while (!pending.empty()) writeOldest();
     const std::vector<std::uint8_t> table = laz::encodeChunkTable(chunks, false);
     const std::int64_t tableOffset = std::int64_t(offsetToPoints + 8 + pointBytes);
@@ -134,10 +139,13 @@ void translateLasFile(const std::filesystem::path& in, const std::filesystem::pa
   } else {
     ReadOptions options;
     options.threads = threads;
-    readLasRecords(in, 1 << 16, [&](const std::uint8_t* records, std::size_t n) {
-      put(records, n * std::size_t(rl));
-      pointBytes += n * std::size_t(rl);
-    }, options);
+    readLasRecords(
+        in, 1 << 16,
+        [&](const std::uint8_t* records, std::size_t n) {
+          put(records, n * std::size_t(rl));
+          pointBytes += n * std::size_t(rl);
+        },
+        options);
   }
   if (info.evlrCount) {
     const std::uint64_t evlrStart = offsetToPoints + pointBytes;
