@@ -54,7 +54,8 @@ Format detect(const std::filesystem::path& path) {
 
 bool isLasFile(const std::filesystem::path& path) {
   try {
-    return detect(path) == Format::Las;
+    const Format f = detect(path);
+    return f == Format::Las || f == Format::Laz;
   } catch (const Error&) {
     return false;
   }
@@ -64,12 +65,8 @@ PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& 
   const Format format = detect(path);
   switch (format) {
     case Format::Las:
+    case Format::Laz:  // the reader tells LAZ from LAS by the header
       return las::readLasFile(path, options);
-    case Format::Laz:
-      throw Error(concat(path.string(),
-                         ": this is a LAZ file (compressed LAS); lisar reads only uncompressed "
-                         "LAS. Decompress it first with `laszip -i in.laz -o out.las` or "
-                         "`pdal translate in.laz out.las`"));
     case Format::Pcd:
     case Format::Ply: {
       PointCloud cloud = format == Format::Pcd ? pclio::readPcd(path) : pclio::readPly(path);
@@ -85,14 +82,11 @@ PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& 
 
 void writePointCloud(const std::filesystem::path& path, const PointCloud& cloud) {
   const std::string ext = lowerExtension(path);
-  if (ext == ".las") return writeLas(path, cloud);
+  if (ext == ".las" || ext == ".laz") return writeLas(path, cloud);  // .laz: compressed
   if (ext == ".pcd") return pclio::writePcd(path, cloud);
   if (ext == ".ply") return pclio::writePly(path, cloud);
-  if (ext == ".laz")
-    throw Error(concat(path.string(), ": lisar cannot write LAZ; write .las and compress it with "
-                                      "`laszip -i out.las -o out.laz`"));
   throw Error(concat(path.string(), ": unknown output extension '", ext,
-                     "' (use .las, .pcd or .ply)"));
+                     "' (use .las, .laz, .pcd or .ply)"));
 }
 
 }  // namespace lisar

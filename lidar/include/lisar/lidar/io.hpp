@@ -33,12 +33,17 @@ namespace lisar {
 struct ReadOptions {
   std::optional<Crs> crsOverride;  // --crs from the user; used when the file has no CRS
   bool forceCrs = false;           // use crsOverride even when the file has one
+  int threads = 0;                 // LAZ decoding threads (0: all cores)
+  // Only the points with xmin <= x <= xmax and ymin <= y <= ymax (native units). In a COPC
+  // file only the octree nodes that meet the box are decoded (through its hierarchy).
+  std::optional<std::array<double, 4>> box;  // xmin, ymin, xmax, ymax
 };
 
 // Reads any supported format (by content, falling back on the extension).
 PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& options = {});
 
-// Whether readPointCloud would read `path` as (uncompressed) LAS, by the same content test.
+// Whether readPointCloud would read `path` as LAS or LAZ (so readLasChunked streams it), by the
+// same content test.
 // False for a missing file (readPointCloud then says what is wrong).
 bool isLasFile(const std::filesystem::path& path);
 
@@ -57,6 +62,13 @@ struct LasHeaderInfo {
   std::uint16_t globalEncoding = 0, fileSourceId = 0, creationDay = 0, creationYear = 0;
   int extraBytesPerPoint = 0;  // record length minus what the point format needs
   std::string crsSource;       // "OGC WKT VLR", "GeoKeys", "--crs" or "none"
+  // LAZ (0: uncompressed LAS): LASzip compressor 1 point-wise, 2 point-wise chunked, 3 layered
+  // chunked; chunk size in points (0xFFFFFFFF: variable), chunks found, and whether the file
+  // has a chunk table (without one its chunks are found by decoding them in order).
+  int compressor = 0;
+  std::uint32_t lazChunkSize = 0;
+  std::uint64_t lazChunkCount = 0;
+  bool lazChunkTable = false;
 };
 
 // Reads and checks the header, VLRs and EVLRs of a LAS file (not the points).
@@ -66,6 +78,12 @@ LasHeaderInfo readLasHeader(const std::filesystem::path& path, const ReadOptions
 // PointCloud holding only that chunk's points; crs set). Memory stays bounded by the chunk.
 void readLasChunked(const std::filesystem::path& path, std::size_t chunkPoints,
                     const std::function<void(const PointCloud& chunk)>& sink,
+                    const ReadOptions& options = {}, LasHeaderInfo* header = nullptr);
+
+// Streams the point records of a LAS or LAZ file as stored (LAZ decompressed), at most
+// chunkPoints at a time: sink(records, count) with count * pointRecordLength bytes.
+void readLasRecords(const std::filesystem::path& path, std::size_t chunkPoints,
+                    const std::function<void(const std::uint8_t* records, std::size_t count)>& sink,
                     const ReadOptions& options = {}, LasHeaderInfo* header = nullptr);
 
 struct LasWriteOptions {
@@ -78,8 +96,11 @@ struct LasWriteOptions {
   // Creation date in the header; 0: today (UTC). A fixed date makes the bytes reproducible.
   std::uint16_t creationDay = 0, creationYear = 0;
   bool adjustedGpsTime = false;  // global encoding bit 0 (GPS time is adjusted standard time)
+  int threads = 0;               // LAZ compression threads (0: all cores)
 };
 
+// A path ending in .laz is written as LAZ (LASzip compressor 2 for formats 0-5, 3 for 6-10,
+// chunks of 50,000 points, compressed on `threads` threads).
 // Writes LAS 1.4 (point format 6 or 7, OGC WKT CRS VLR, extra-bytes VLR for cloud.extra),
 // atomically (temporary file, then rename). Older versions/formats on request (tests, interop).
 // Errors (lisar::Error naming the file and point index): NaN/Inf coordinates, coordinates that
@@ -112,6 +133,13 @@ class LasStreamWriter {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// LAS <-> LAZ keeping the file: the public header, every VLR and EVLR and every point record
+// byte for byte, except what compression changes (the LASzip VLR, added as the last VLR or
+// removed; bit 7 of the point format; the offset to the points; the start of the first EVLR).
+// compress: write LAZ (LASzip compressor 2 or 3, chunks of 50,000 points), else LAS. Atomic.
+void translateLasFile(const std::filesystem::path& in, const std::filesystem::path& out,
+                      bool compress, int threads = 0);
 
 // Writes by extension: .las (LAS 1.4), .pcd / .ply (through PCL; x y z + intensity/class).
 void writePointCloud(const std::filesystem::path& path, const PointCloud& cloud);
