@@ -222,4 +222,14 @@ std::array<double, 3> LocalFrame::geodeticFromEcef(double x, double y, double z)
   return r;
 }
 
+bool sameHorizontalCrs(const std::string& wktA, const std::string& wktB) {
+  OGRSpatialReference a, b;
+  if (a.importFromWkt(wktA.c_str()) != OGRERR_NONE || b.importFromWkt(wktB.c_str()) != OGRERR_NONE)
+    return false;
+  if (a.IsSame(&b)) return true;
+  a.StripVertical();
+  b.StripVertical();
+  return a.IsSame(&b);
+}
+
 }  // namespace lisar

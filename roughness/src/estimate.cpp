@@ -1,6 +1,5 @@
 #include "lisar/roughness/estimate.hpp"
 
-#include <ogr_spatialref.h>
 
 #include <algorithm>
 #include <array>
@@ -8,6 +7,7 @@
 #include <numbers>
 #include <numeric>
 
+#include "lisar/core/crs.hpp"
 #include "lisar/core/error.hpp"
 #include "parallel.hpp"
 
@@ -37,13 +37,6 @@ double percentileInPlace(std::vector<double>& v, double percentile) {
   if (lo + 1 >= v.size()) return a;
   const double b = *std::min_element(v.begin() + lo + 1, v.end());
   return a + (pos - double(lo)) * (b - a);
-}
-
-bool sameCrs(const std::string& wktA, const std::string& wktB) {
-  OGRSpatialReference a, b;
-  if (a.importFromWkt(wktA.c_str()) != OGRERR_NONE || b.importFromWkt(wktB.c_str()) != OGRERR_NONE)
-    return false;
-  return a.IsSame(&b);
 }
 
 void validate(const EstimateOptions& o) {
@@ -1070,7 +1063,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
   FloatBuffer hag(n);  // every element written below
   std::vector<std::uint64_t> noHeight(chunks, 0);
   if (dtm) {
-    if (!dtm->crsWkt.empty() && !cloud.crs.empty() && !sameCrs(dtm->crsWkt, cloud.crs.wkt()))
+    if (!dtm->crsWkt.empty() && !cloud.crs.empty() && !sameHorizontalCrs(dtm->crsWkt, cloud.crs.wkt()))
       throw Error(concat(kStage, ": the DTM's CRS differs from the point cloud's (",
                          cloud.crs.name(), "); resample the DTM into the cloud's CRS"));
     result.heightSource = "dtm";

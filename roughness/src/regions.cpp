@@ -199,9 +199,7 @@ std::vector<Region> readPolygonRegions(const std::filesystem::path& file, const 
 Raster<std::int32_t> readLabelRaster(const std::filesystem::path& file, const Crs& targetCrs) {
   const RasterF raw = readRasterF(file);
   if (!raw.crsWkt.empty() && !targetCrs.empty()) {
-    OGRSpatialReference a, b;
-    if (a.importFromWkt(raw.crsWkt.c_str()) != OGRERR_NONE ||
-        b.importFromWkt(targetCrs.wkt().c_str()) != OGRERR_NONE || !a.IsSame(&b))
+    if (!sameHorizontalCrs(raw.crsWkt, targetCrs.wkt()))
       throw Error(concat(file.string(), ": the label raster's CRS differs from the point cloud's (",
                          targetCrs.name(), "); resample it into the cloud's CRS"));
   }

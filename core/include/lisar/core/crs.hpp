@@ -49,6 +49,11 @@ class Crs {
   std::shared_ptr<const Impl> impl_;
 };
 
+// Whether two WKT strings name the same CRS, or CRSs whose horizontal parts are the same (a
+// compound CRS given for a cloud, e.g. EPSG:7415 RD New + NAP, comes back from a GeoTIFF with
+// its horizontal part only). False when either does not parse.
+bool sameHorizontalCrs(const std::string& wktA, const std::string& wktB);
+
 // A local east-north-up frame anchored at a geodetic point (GeographicLib's LocalCartesian on
 // WGS 84). Names follow target-from-source.
 class LocalFrame {
