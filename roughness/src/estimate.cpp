@@ -28,6 +28,37 @@ double medianInPlace(std::vector<double>& v) {
   return 0.5 * (lower + upper);
 }
 
+// The median of v[0, n) -- the same value as medianInPlace, exactly -- when it is expected near
+// `guess`: one pass keeps the values within guess +- halfWidth and counts those below; when the
+// middle ranks fall among the kept ones only they are selected (a few percent of v in the
+// envelope refits, where the median moves little between iterations), otherwise all of v is.
+// v is not modified; `kept` is scratch space.
+double medianNear(const std::vector<double>& v, double guess, double halfWidth,
+                  std::vector<double>& kept) {
+  const std::size_t n = v.size(), mid = n / 2, first = n % 2 == 0 ? mid - 1 : mid;
+  const double lo = guess - halfWidth, hi = guess + halfWidth;
+  if (n >= 64 && lo < hi) {
+    kept.resize(n);
+    std::size_t below = 0, count = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double a = v[i];
+      kept[count] = a;
+      count += (a >= lo) & (a <= hi);
+      below += a < lo;
+    }
+    if (below <= first && mid < below + count) {
+      kept.resize(count);
+      const auto at = kept.begin() + std::ptrdiff_t(mid - below);
+      std::nth_element(kept.begin(), at, kept.end());
+      const double upper = *at;
+      if (n % 2 == 1) return upper;
+      return 0.5 * (*std::max_element(kept.begin(), at) + upper);
+    }
+  }
+  kept.assign(v.begin(), v.end());
+  return medianInPlace(kept);
+}
+
 // Linear-interpolated percentile (0..100) of v (reordered); v must not be empty.
 double percentileInPlace(std::vector<double>& v, double percentile) {
   const double pos = percentile / 100.0 * double(v.size() - 1);
@@ -632,50 +663,79 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
                     const std::vector<double>& h, const std::vector<std::uint32_t>& active,
                     int sign, int iterations, double clipSigmas, std::vector<Plane3>& planes,
                     std::vector<double>& residuals) {
+  // Speed (issue 18: this loop was 85 % of a city's roughness time): the active points are
+  // copied once into contiguous arrays, and one pass per iteration computes both the residual
+  // and the owning plane (the same planes give both). Same arithmetic, same order of the sums:
+  // the results are bitwise those of the two-pass form.
+  const std::size_t m = active.size();
+  thread_local std::vector<double> ax, ay, ah, res, work, kept;
+  double prevMed = 0, prevMad = 0;
+  thread_local std::vector<std::uint8_t> owner, next;
+  ax.resize(m), ay.resize(m), ah.resize(m), res.assign(m, 0.0), next.resize(m);
+  owner.assign(m, 255);
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::uint32_t i = active[k];
+    ax[k] = x[i], ay[k] = y[i], ah[k] = h[i];
+  }
   std::vector<PlaneSums> sums;
-  std::vector<std::uint8_t> owner(active.size(), 255);
   const bool trim = clipSigmas > 0;
-  std::vector<double> res(active.size(), 0.0), work;
   double lastLimit = INFINITY;
+  // Residual h - envelope and owner (the first plane forming the envelope) of each point.
+  auto evaluate = [&](const std::vector<Plane3>& pl) {
+    const std::size_t count = pl.size();
+    for (std::size_t k = 0; k < m; ++k) {
+      double best = INFINITY;
+      std::uint8_t arg = 0;
+      for (std::size_t j = 0; j < count; ++j) {
+        const double v = sign * (pl[j][0] + pl[j][1] * ax[k] + pl[j][2] * ay[k]);
+        if (v < best) best = v, arg = std::uint8_t(j);
+      }
+      res[k] = ah[k] - sign * best;
+      next[k] = arg;
+    }
+  };
   for (int it = 0; it < iterations && !planes.empty(); ++it) {
     sums.assign(planes.size(), PlaneSums{});
     bool changed = false;
     double med = 0, limit = INFINITY;
+    evaluate(planes);
     if (trim) {
-      for (std::size_t k = 0; k < active.size(); ++k) {
-        const std::uint32_t i = active[k];
-        res[k] = h[i] - envelopeAt(planes, sign, x[i], y[i], nullptr);
-      }
-      work = res;
-      med = medianInPlace(work);
-      for (double& r : work) r = std::abs(r - med);
-      limit = clipSigmas * 1.4826 * medianInPlace(work);
+      // Median and MAD near those of the previous iteration (the planes move little).
+      const bool near = it > 0 && prevMad > 0;
+      med = near ? medianNear(res, prevMed, 0.25 * prevMad, kept)
+                 : (work.assign(res.begin(), res.end()), medianInPlace(work));
+      work.resize(m);
+      for (std::size_t k = 0; k < m; ++k) work[k] = std::abs(res[k] - med);
+      const double mad = near ? medianNear(work, prevMad, 0.25 * prevMad, kept)
+                              : medianInPlace(work);
+      prevMed = med, prevMad = mad;
+      limit = clipSigmas * 1.4826 * mad;
       if (!(limit > 0)) limit = INFINITY;
     }
-    for (std::size_t k = 0; k < active.size(); ++k) {
-      const std::uint32_t i = active[k];
-      std::size_t w = 0;
-      envelopeAt(planes, sign, x[i], y[i], &w);
-      if (owner[k] != w) changed = true, owner[k] = std::uint8_t(w);
-      if (std::abs(res[k] - med) <= limit) sums[w].add(x[i], y[i], h[i]);
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::uint8_t w = next[k];
+      if (owner[k] != w) changed = true, owner[k] = w;
+      if (!trim || std::abs(res[k] - med) <= limit) sums[w].add(ax[k], ay[k], ah[k]);
     }
     if (!changed && limit == lastLimit) break;
     lastLimit = limit;
-    std::vector<Plane3> next;
+    std::vector<Plane3> kept;
     for (std::size_t k = 0; k < planes.size(); ++k) {
       Plane3 c = planes[k];
       if (sums[k].n == 0) continue;  // no point where this plane is the envelope: dropped
       solvePlane(sums[k], c);        // undetermined (< 3 points): kept as it was
-      next.push_back(c);
+      kept.push_back(c);
     }
-    if (next.size() != planes.size()) std::fill(owner.begin(), owner.end(), 255);
-    planes.swap(next);
+    if (kept.size() != planes.size()) std::fill(owner.begin(), owner.end(), 255);
+    planes.swap(kept);
   }
-  residuals.resize(active.size());
-  for (std::size_t k = 0; k < active.size(); ++k) {
-    const std::uint32_t i = active[k];
-    residuals[k] = h[i] - envelopeAt(planes, sign, x[i], y[i], nullptr);
+  if (planes.empty()) {
+    residuals.resize(m);
+    for (std::size_t k = 0; k < m; ++k) residuals[k] = ah[k] - sign * INFINITY;
+    return;
   }
+  evaluate(planes);
+  residuals.assign(res.begin(), res.end());
 }
 
 // Planes of the facets of a region's surface, for the envelope's start: a plane per cell (of
@@ -828,9 +888,13 @@ struct ClippedFit {
   std::uint64_t used = 0;
   int parameters = 0;
   bool any = false;
+  bool abandoned = false;  // stopped by the caller's `abandon` after a round
 };
-template <class Fit>
-ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit) {
+struct NeverAbandon {
+  bool operator()(int) const { return false; }
+};
+template <class Fit, class Abandon = NeverAbandon>
+ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit, Abandon&& abandon = {}) {
   ClippedFit out;
   std::vector<std::uint32_t> active(n), used, keep;
   std::iota(active.begin(), active.end(), 0u);
@@ -839,6 +903,10 @@ ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit) {
     used.clear();
     residuals.clear();
     out.parameters = fit(round, active, used, residuals);
+    if (abandon(round)) {
+      out.abandoned = true;
+      return out;
+    }
     out.ssr = 0;
     for (double r : residuals) out.ssr += r * r;
     out.dof = double(residuals.size()) - std::min<double>(double(residuals.size()), out.parameters);
@@ -970,6 +1038,11 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
                     : -INFINITY;
   };
   double best = score(plane);
+  // Envelope runs whose planes after the first clipping round are bitwise those of an earlier
+  // run of the same sign (another start or k converging to the same fixed point) would repeat
+  // that run exactly (round 0 uses every point; the rest follows from the planes): they are
+  // stopped there, and their score, equal to the earlier one, could not have won (strict <).
+  std::vector<std::pair<int, std::vector<Plane3>>> firstRounds;
   for (int k = 2; k <= std::min(maxPlanes, 4); ++k) {
     std::vector<std::vector<Plane3>> starts;
     for (const FacetCells& fc : startCells) {
@@ -989,7 +1062,15 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
               refineEnvelope(lx, ly, h, active, sign, round == 0 ? 30 : 8, clipSigmas, planes,
                              residuals);
               return 3 * int(planes.size());
+            },
+            [&](int round) {
+              if (round != 0) return false;
+              for (const auto& [s, p] : firstRounds)
+                if (s == sign && p == planes) return true;
+              firstRounds.emplace_back(sign, planes);
+              return false;
             });
+        if (f.abandoned) continue;
         if (planes.size() < 2) continue;  // collapsed to one plane: the plane model's job
         const double s = score(f);
         if (s < best) best = s, finish(f, int(planes.size()), sign);
