@@ -13,3 +13,4 @@ run bench_batch --extent 200 --extent 400
 run bench_synth 1000 10 3 2
 run bench_roughness
 run bench_tradeoffs --extent 150 --csv "${TMPDIR:-/tmp}/tradeoffs_synthetic.csv"
+run bench_chain

@@ -662,14 +662,16 @@ inline double envelopeAt(const std::vector<Plane3>& planes, int sign, double x, 
 void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
                     const std::vector<double>& h, const std::vector<std::uint32_t>& active,
                     int sign, int iterations, double clipSigmas, std::vector<Plane3>& planes,
-                    std::vector<double>& residuals) {
+                    std::vector<double>& residuals, std::array<double, 2>& medianGuess) {
   // Speed (issue 18: this loop was 85 % of a city's roughness time): the active points are
   // copied once into contiguous arrays, and one pass per iteration computes both the residual
   // and the owning plane (the same planes give both). Same arithmetic, same order of the sums:
   // the results are bitwise those of the two-pass form.
   const std::size_t m = active.size();
   thread_local std::vector<double> ax, ay, ah, res, work, kept;
-  double prevMed = 0, prevMad = 0;
+  // The median and MAD of the residuals where the previous iteration (or call) left them.
+  double& prevMed = medianGuess[0];
+  double& prevMad = medianGuess[1];
   thread_local std::vector<std::uint8_t> owner, next;
   ax.resize(m), ay.resize(m), ah.resize(m), res.assign(m, 0.0), next.resize(m);
   owner.assign(m, 255);
@@ -681,17 +683,27 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
   const bool trim = clipSigmas > 0;
   double lastLimit = INFINITY;
   // Residual h - envelope and owner (the first plane forming the envelope) of each point.
-  auto evaluate = [&](const std::vector<Plane3>& pl) {
-    const std::size_t count = pl.size();
+  auto evaluateFixed = [&]<std::size_t kCount>(const std::vector<Plane3>& pl) {
+    const std::size_t count = kCount > 0 ? kCount : pl.size();
+    const double sg = sign;
     for (std::size_t k = 0; k < m; ++k) {
       double best = INFINITY;
       std::uint8_t arg = 0;
       for (std::size_t j = 0; j < count; ++j) {
-        const double v = sign * (pl[j][0] + pl[j][1] * ax[k] + pl[j][2] * ay[k]);
-        if (v < best) best = v, arg = std::uint8_t(j);
+        const double v = sg * (pl[j][0] + pl[j][1] * ax[k] + pl[j][2] * ay[k]);
+        arg = v < best ? std::uint8_t(j) : arg;
+        best = v < best ? v : best;
       }
-      res[k] = ah[k] - sign * best;
+      res[k] = ah[k] - sg * best;
       next[k] = arg;
+    }
+  };
+  auto evaluate = [&](const std::vector<Plane3>& pl) {
+    switch (pl.size()) {
+      case 2: return evaluateFixed.operator()<2>(pl);
+      case 3: return evaluateFixed.operator()<3>(pl);
+      case 4: return evaluateFixed.operator()<4>(pl);
+      default: return evaluateFixed.operator()<0>(pl);
     }
   };
   for (int it = 0; it < iterations && !planes.empty(); ++it) {
@@ -701,7 +713,7 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
     evaluate(planes);
     if (trim) {
       // Median and MAD near those of the previous iteration (the planes move little).
-      const bool near = it > 0 && prevMad > 0;
+      const bool near = prevMad > 0;
       med = near ? medianNear(res, prevMed, 0.25 * prevMad, kept)
                  : (work.assign(res.begin(), res.end()), medianInPlace(work));
       work.resize(m);
@@ -894,11 +906,12 @@ struct NeverAbandon {
   bool operator()(int) const { return false; }
 };
 template <class Fit, class Abandon = NeverAbandon>
-ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit, Abandon&& abandon = {}) {
+ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit, Abandon&& abandon = {},
+                           std::array<double, 2>* medianGuess = nullptr) {
   ClippedFit out;
   std::vector<std::uint32_t> active(n), used, keep;
   std::iota(active.begin(), active.end(), 0u);
-  std::vector<double> residuals, work;
+  std::vector<double> residuals, work, kept;
   for (int round = 0; round < 6; ++round) {
     used.clear();
     residuals.clear();
@@ -913,10 +926,17 @@ ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit, Abandon&
     out.used = used.size();
     out.any = !residuals.empty();
     if (residuals.empty()) break;
-    work = residuals;
-    const double med = medianInPlace(work);
-    for (double& r : work) r = std::abs(r - med);
-    const double robust = 1.4826 * medianInPlace(work);
+    // Exact medians either way; near the guess (where the envelope refit left them) they cost
+    // a pass and a small selection.
+    const bool near = medianGuess && (*medianGuess)[1] > 0;
+    const double med = near ? medianNear(residuals, (*medianGuess)[0], 0.25 * (*medianGuess)[1], kept)
+                            : (work = residuals, medianInPlace(work));
+    work.resize(residuals.size());
+    for (std::size_t k = 0; k < residuals.size(); ++k) work[k] = std::abs(residuals[k] - med);
+    const double mad = near ? medianNear(work, (*medianGuess)[1], 0.25 * (*medianGuess)[1], kept)
+                            : medianInPlace(work);
+    if (medianGuess) *medianGuess = {med, mad};
+    const double robust = 1.4826 * mad;
     if (round == 0) out.robustSigma = robust;
     if (clipSigmas <= 0 || !(robust > 0) || round == 5) break;
     const double limit = clipSigmas * robust;
@@ -1054,13 +1074,14 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
     for (const std::vector<Plane3>& start : starts)
       for (int sign : {1, -1}) {
         std::vector<Plane3> planes = start;
+        std::array<double, 2> medianGuess{0.0, 0.0};
         const ClippedFit f = fitWithClipping(
             n, clipSigmas,
             [&](int round, const std::vector<std::uint32_t>& active,
                 std::vector<std::uint32_t>& used, std::vector<double>& residuals) {
               used = active;
               refineEnvelope(lx, ly, h, active, sign, round == 0 ? 30 : 8, clipSigmas, planes,
-                             residuals);
+                             residuals, medianGuess);
               return 3 * int(planes.size());
             },
             [&](int round) {
@@ -1069,7 +1090,8 @@ SurfaceFit fitRegionSurface(const std::vector<double>& x, const std::vector<doub
                 if (s == sign && p == planes) return true;
               firstRounds.emplace_back(sign, planes);
               return false;
-            });
+            },
+            &medianGuess);
         if (f.abandoned) continue;
         if (planes.size() < 2) continue;  // collapsed to one plane: the plane model's job
         const double s = score(f);
