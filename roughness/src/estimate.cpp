@@ -33,11 +33,14 @@ double medianInPlace(std::vector<double>& v) {
 // middle ranks fall among the kept ones only they are selected (a few percent of v in the
 // envelope refits, where the median moves little between iterations), otherwise all of v is.
 // v is not modified; `kept` is scratch space.
+static const double kNearWidth = std::getenv("NW") ? std::atof(std::getenv("NW")) : 0.25;
 double medianNear(const std::vector<double>& v, double guess, double halfWidth,
                   std::vector<double>& kept) {
   const std::size_t n = v.size(), mid = n / 2, first = n % 2 == 0 ? mid - 1 : mid;
-  const double lo = guess - halfWidth, hi = guess + halfWidth;
-  if (n >= 64 && lo < hi) {
+  // A miss retries once with a window 8 times wider before selecting among all of v.
+  for (int attempt = 0; attempt < 2 && n >= 64; ++attempt, halfWidth *= 8) {
+    const double lo = guess - halfWidth, hi = guess + halfWidth;
+    if (!(lo < hi)) break;
     kept.resize(n);
     std::size_t below = 0, count = 0;
     for (std::size_t i = 0; i < n; ++i) {
@@ -706,7 +709,22 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
       default: return evaluateFixed.operator()<0>(pl);
     }
   };
+  // Cycles: an iteration is a function of the planes alone (the owners and the limit it
+  // compares with are those of the previous planes), and most refits that do not converge
+  // alternate between a few plane sets bitwise. When the planes equal those of an earlier
+  // iteration s, the rest repeats with period p: after one more iteration (whose convergence
+  // test compares with the planes before the cycle) no test can pass that has not failed
+  // already, and the planes after the last iteration are those at s + (iterations - s) mod p.
+  std::vector<std::vector<Plane3>> history{planes};
+  int cycleStart = -1;
   for (int it = 0; it < iterations && !planes.empty(); ++it) {
+    if (cycleStart >= 0) {
+      const int period = it - 1 - cycleStart;
+      planes = history[std::size_t(cycleStart + (iterations - cycleStart) % period)];
+      break;
+    }
+    for (int s = 0; s < it && cycleStart < 0; ++s)
+      if (history[std::size_t(s)] == planes) cycleStart = s;
     sums.assign(planes.size(), PlaneSums{});
     bool changed = false;
     double med = 0, limit = INFINITY;
@@ -714,11 +732,11 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
     if (trim) {
       // Median and MAD near those of the previous iteration (the planes move little).
       const bool near = prevMad > 0;
-      med = near ? medianNear(res, prevMed, 0.25 * prevMad, kept)
+      med = near ? medianNear(res, prevMed, kNearWidth * prevMad, kept)
                  : (work.assign(res.begin(), res.end()), medianInPlace(work));
       work.resize(m);
       for (std::size_t k = 0; k < m; ++k) work[k] = std::abs(res[k] - med);
-      const double mad = near ? medianNear(work, prevMad, 0.25 * prevMad, kept)
+      const double mad = near ? medianNear(work, prevMad, kNearWidth * prevMad, kept)
                               : medianInPlace(work);
       prevMed = med, prevMad = mad;
       limit = clipSigmas * 1.4826 * mad;
@@ -731,15 +749,16 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
     }
     if (!changed && limit == lastLimit) break;
     lastLimit = limit;
-    std::vector<Plane3> kept;
+    std::vector<Plane3> refit;
     for (std::size_t k = 0; k < planes.size(); ++k) {
       Plane3 c = planes[k];
       if (sums[k].n == 0) continue;  // no point where this plane is the envelope: dropped
       solvePlane(sums[k], c);        // undetermined (< 3 points): kept as it was
-      kept.push_back(c);
+      refit.push_back(c);
     }
-    if (kept.size() != planes.size()) std::fill(owner.begin(), owner.end(), 255);
-    planes.swap(kept);
+    if (refit.size() != planes.size()) std::fill(owner.begin(), owner.end(), 255);
+    planes.swap(refit);
+    history.push_back(planes);
   }
   if (planes.empty()) {
     residuals.resize(m);
@@ -929,11 +948,11 @@ ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit, Abandon&
     // Exact medians either way; near the guess (where the envelope refit left them) they cost
     // a pass and a small selection.
     const bool near = medianGuess && (*medianGuess)[1] > 0;
-    const double med = near ? medianNear(residuals, (*medianGuess)[0], 0.25 * (*medianGuess)[1], kept)
+    const double med = near ? medianNear(residuals, (*medianGuess)[0], kNearWidth * (*medianGuess)[1], kept)
                             : (work = residuals, medianInPlace(work));
     work.resize(residuals.size());
     for (std::size_t k = 0; k < residuals.size(); ++k) work[k] = std::abs(residuals[k] - med);
-    const double mad = near ? medianNear(work, (*medianGuess)[1], 0.25 * (*medianGuess)[1], kept)
+    const double mad = near ? medianNear(work, (*medianGuess)[1], kNearWidth * (*medianGuess)[1], kept)
                             : medianInPlace(work);
     if (medianGuess) *medianGuess = {med, mad};
     const double robust = 1.4826 * mad;
