@@ -33,7 +33,9 @@ double medianInPlace(std::vector<double>& v) {
 // middle ranks fall among the kept ones only they are selected (a few percent of v in the
 // envelope refits, where the median moves little between iterations), otherwise all of v is.
 // v is not modified; `kept` is scratch space.
-static const double kNearWidth = std::getenv("NW") ? std::atof(std::getenv("NW")) : 0.25;
+// Half-width of medianNear's first window, in MADs of the previous iteration (measured on the
+// 300 m city: 0.25 -> 0.05 saved 8 % of the CPU time; a miss retries 8 times wider).
+constexpr double kNearWidth = 0.05;
 double medianNear(const std::vector<double>& v, double guess, double halfWidth,
                   std::vector<double>& kept) {
   const std::size_t n = v.size(), mid = n / 2, first = n % 2 == 0 ? mid - 1 : mid;
