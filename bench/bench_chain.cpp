@@ -10,10 +10,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "bench_support.hpp"
 #include "lisar/lidar/io.hpp"
@@ -34,11 +33,16 @@ int main(int argc, char** argv) {
       return 2;
     }
     const char* v = argv[++a];
-    if (k == "--extent") extent = std::atof(v);
-    else if (k == "--density") density = std::atof(v);
-    else if (k == "--seed") seed = std::atol(v);
-    else if (k == "--runs") runs = std::max(1, std::atoi(v));
-    else if (k == "--out") out = v;
+    if (k == "--extent")
+      extent = std::atof(v);
+    else if (k == "--density")
+      density = std::atof(v);
+    else if (k == "--seed")
+      seed = std::atol(v);
+    else if (k == "--runs")
+      runs = std::max(1, std::atoi(v));
+    else if (k == "--out")
+      out = v;
     else {
       std::fprintf(stderr, "bench_chain: unknown option %s\n", k.c_str());
       return 2;
@@ -69,8 +73,9 @@ int main(int argc, char** argv) {
     }
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  std::printf("chain: synthetic city %.0f m square, %.0f pulses/m^2, seed %ld, %llu points, %d run(s)\n",
-              extent, density, seed, static_cast<unsigned long long>(points), runs);
+  std::printf(
+      "chain: synthetic city %.0f m square, %.0f pulses/m^2, seed %ld, %llu points, %d run(s)\n",
+      extent, density, seed, static_cast<unsigned long long>(points), runs);
   std::printf("%-12s %10s %14s\n", "stage", "median s", "Mpoints/s");
   double total = 0, withoutSynth = 0;
   for (const std::string& name : order) {

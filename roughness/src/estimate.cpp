@@ -705,10 +705,14 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
   };
   auto evaluate = [&](const std::vector<Plane3>& pl) {
     switch (pl.size()) {
-      case 2: return evaluateFixed.operator()<2>(pl);
-      case 3: return evaluateFixed.operator()<3>(pl);
-      case 4: return evaluateFixed.operator()<4>(pl);
-      default: return evaluateFixed.operator()<0>(pl);
+      case 2:
+        return evaluateFixed.operator()<2>(pl);
+      case 3:
+        return evaluateFixed.operator()<3>(pl);
+      case 4:
+        return evaluateFixed.operator()<4>(pl);
+      default:
+        return evaluateFixed.operator()<0>(pl);
     }
   };
   // Cycles: an iteration is a function of the planes alone (the owners and the limit it
@@ -738,8 +742,8 @@ void refineEnvelope(const std::vector<double>& x, const std::vector<double>& y,
                  : (work.assign(res.begin(), res.end()), medianInPlace(work));
       work.resize(m);
       for (std::size_t k = 0; k < m; ++k) work[k] = std::abs(res[k] - med);
-      const double mad = near ? medianNear(work, prevMad, kNearWidth * prevMad, kept)
-                              : medianInPlace(work);
+      const double mad =
+          near ? medianNear(work, prevMad, kNearWidth * prevMad, kept) : medianInPlace(work);
       prevMed = med, prevMad = mad;
       limit = clipSigmas * 1.4826 * mad;
       if (!(limit > 0)) limit = INFINITY;
@@ -950,12 +954,14 @@ ClippedFit fitWithClipping(std::size_t n, double clipSigmas, Fit&& fit, Abandon&
     // Exact medians either way; near the guess (where the envelope refit left them) they cost
     // a pass and a small selection.
     const bool near = medianGuess && (*medianGuess)[1] > 0;
-    const double med = near ? medianNear(residuals, (*medianGuess)[0], kNearWidth * (*medianGuess)[1], kept)
-                            : (work = residuals, medianInPlace(work));
+    const double med =
+        near ? medianNear(residuals, (*medianGuess)[0], kNearWidth * (*medianGuess)[1], kept)
+             : (work = residuals, medianInPlace(work));
     work.resize(residuals.size());
     for (std::size_t k = 0; k < residuals.size(); ++k) work[k] = std::abs(residuals[k] - med);
-    const double mad = near ? medianNear(work, (*medianGuess)[1], kNearWidth * (*medianGuess)[1], kept)
-                            : medianInPlace(work);
+    const double mad =
+        near ? medianNear(work, (*medianGuess)[1], kNearWidth * (*medianGuess)[1], kept)
+             : medianInPlace(work);
     if (medianGuess) *medianGuess = {med, mad};
     const double robust = 1.4826 * mad;
     if (round == 0) out.robustSigma = robust;
