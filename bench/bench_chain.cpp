@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
   }
   const double cpu = (bench::cpuSeconds() - cpu0) / runs;
   std::uint64_t points = 0;
-  for (const fs::path p : {out / "synth" / "cloud.las", out / "normalized.las"})
+  for (const fs::path& p : {out / "synth" / "cloud.las", out / "normalized.las"})
     if (fs::exists(p)) {
       points = readLasHeader(p).pointCount;
       break;
