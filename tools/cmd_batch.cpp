@@ -31,6 +31,7 @@ struct Opts {
   std::string splitInput;
   int split = 0;
   double splitAlign = 0;
+  double tileSizeM = 0;
   lisar::pipeline::SlurmOptions slurmOptions;
 };
 
@@ -50,17 +51,24 @@ BatchPlan planOrReuse(const Opts& o) {
   const fs::path planFile = fs::path(o.out) / "batch.json";
   if (fs::exists(planFile)) {
     BatchPlan previous = readPlan(o.out);
-    bool same = previous.scene == scene && previous.tiles.size() == tiles.size();
+    // The same scene, tile size and input files (in order; tiles cut from one file share it).
+    std::vector<fs::path> inputs;
+    for (const BatchTile& t : previous.tiles)
+      if (inputs.empty() || inputs.back() != t.input) inputs.push_back(t.input);
+    bool same = previous.scene == scene && previous.tileSizeM == o.tileSizeM &&
+                inputs.size() == tiles.size();
     for (std::size_t i = 0; same && i < tiles.size(); ++i)
-      same = previous.tiles[i].input == fs::absolute(tiles[i]).lexically_normal();
+      same = inputs[i] == fs::absolute(tiles[i]).lexically_normal();
     if (!same)
       throw lisar::Error(lisar::concat(planFile.string(),
                                        ": this folder holds a batch of another scene or other "
                                        "tiles; use a new output folder"));
-    std::fprintf(stderr, "batch: resuming %s (%zu tiles)\n", o.out.c_str(), tiles.size());
+    std::fprintf(stderr, "batch: resuming %s (%zu tiles)\n", o.out.c_str(),
+                 previous.tiles.size());
     return previous;
   }
-  BatchPlan plan = planBatch(scene, fs::absolute(o.scene).parent_path(), tiles, o.out);
+  BatchPlan plan =
+      planBatch(scene, fs::absolute(o.scene).parent_path(), tiles, o.out, o.tileSizeM);
   writePlan(plan);
   std::fprintf(stderr, "batch: %zu tiles, h_max %.1f m, buffer %.1f m\n", plan.tiles.size(),
                plan.hMaxM, plan.bufferM);
@@ -84,6 +92,11 @@ lisar::tools::Action setup(CLI::App& sub) {
   sub.add_option("--partition", o->slurmOptions.partition, "Slurm partition (default: the cluster's)");
   sub.add_option("--time", o->slurmOptions.timeLimit, "Slurm time limit per task (default 02:00:00)");
   sub.add_option("--mem", o->slurmOptions.memory, "Slurm memory per task, e.g. 4G");
+  sub.add_option("--tile-size", o->tileSizeM,
+                 "Cut each input into square tiles of this side (metres) on a lattice of its "
+                 "multiples, read by bounding box when they run (a COPC file decodes only the "
+                 "nodes that meet each buffered tile): no splitting pass")
+      ->check(CLI::PositiveNumber);
   sub.add_option("--split-input", o->splitInput,
                  "Instead of a batch: split this LAS into --split x --split tiles in DIR");
   sub.add_option("--split", o->split, "Tiles per side for --split-input")->check(CLI::PositiveNumber);

@@ -98,7 +98,9 @@ std::string Crs::name() const {
 
 std::optional<int> Crs::epsg() const {
   if (!impl_) return std::nullopt;
-  for (const char* key : {"PROJCS", "GEOGCS", "COMPD_CS"}) {
+  // A compound CRS first: its horizontal part's GEOGCS would otherwise answer (EPSG:7415, RD New
+  // + NAP, read as 4289).
+  for (const char* key : {"COMPD_CS", "PROJCS", "GEOGCS"}) {
     const char* authority = impl_->srs.GetAuthorityName(key);
     const char* code = impl_->srs.GetAuthorityCode(key);
     if (authority && code && std::string(authority) == "EPSG") return std::atoi(code);

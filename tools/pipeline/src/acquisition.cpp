@@ -212,7 +212,7 @@ TriangleMesh warpForExactGeometry(const Acquisition& a, const TriangleMesh& mesh
 }
 
 std::string writeProducts(const fs::path& out, const fs::path& cloudPath, const Acquisition& a,
-                          double resolutionM) {
+                          double resolutionM, const std::string& sceneCrs) {
   const json metadata = readJsonFile((out / "sar" / "metadata.json").string());
   const ExrImage image = readExr(out / "sar" / "image.exr");
   const json& grid = metadata.at("grid");
@@ -230,7 +230,9 @@ std::string writeProducts(const fs::path& out, const fs::path& cloudPath, const 
   g.groundRange = sensor.value("range", std::string("slant")) == "ground";
 
   // The map grid in the cloud's own CRS and units, over the cloud's extent.
-  const PointCloud cloud = readPointCloud(cloudPath);
+  ReadOptions read;
+  if (!sceneCrs.empty()) read.crsOverride = Crs::fromUserString(sceneCrs);
+  const PointCloud cloud = readPointCloud(cloudPath, read);
   const RasterF dtm = readRasterF(out / "dtm.tif");  // metric
   const double hf = cloud.crs.horizontalToMetre();
   const auto [minX, minY, maxX, maxY] = xyBounds(cloud);

@@ -250,12 +250,79 @@ double batchBufferM(double groundWindowM, double hMaxM, double incidenceDeg, dou
   return std::max({groundWindowM, layover, shadow}) + 2 * gridM;
 }
 
+// planBatch's --tile-size: one pass over `input` bins its points into the cells of a square
+// lattice of side tileSizeM (metres) and appends a tile per cell that holds points, its core
+// the cell itself.
+static void cutIntoTiles(const fs::path& input, double tileSizeM, std::set<std::string>& used,
+                  bool& unitKnown, std::string& crsWkt, BatchPlan& plan) {
+  struct Cell {
+    Extent bounds{INFINITY, INFINITY, -INFINITY, -INFINITY};
+    std::uint64_t points = 0;
+    std::vector<double> zs;
+  };
+  std::map<std::pair<long long, long long>, Cell> cells;
+  BatchTile failed;
+  failed.input = input;
+  try {
+    if (!fs::exists(input)) throw Error(concat(input.string(), ": no such file"));
+    const LasHeaderInfo header = readLasHeader(input);
+    const std::uint64_t stride = std::max<std::uint64_t>(1, header.pointCount / 2000000);
+    std::string wkt;
+    double unit = 1, side = 0;
+    std::uint64_t n = 0;
+    readLasChunked(input, 1 << 20, [&](const PointCloud& chunk) {
+      wkt = chunk.crs.wkt();
+      unit = chunk.crs.horizontalToMetre();
+      side = tileSizeM / unit;
+      for (std::size_t i = 0; i < chunk.size(); ++i, ++n) {
+        const double x = chunk.x[i], y = chunk.y[i];
+        Cell& c = cells[{(long long)std::floor(x / side), (long long)std::floor(y / side)}];
+        c.bounds = {std::min(c.bounds.minX, x), std::min(c.bounds.minY, y),
+                    std::max(c.bounds.maxX, x), std::max(c.bounds.maxY, y)};
+        ++c.points;
+        if (n % stride == 0) c.zs.push_back(chunk.z[i] * chunk.crs.verticalToMetre());
+      }
+    });
+    if (n == 0) throw Error(concat(input.string(), ": the file has no points"));
+    if (unitKnown && wkt != crsWkt)
+      throw Error(concat(input.string(), ": its CRS differs from the first tile's"));
+    if (!unitKnown) {
+      unitKnown = true;
+      crsWkt = wkt;
+      plan.unitToMetre = unit;
+    }
+    for (auto& [key, c] : cells) {
+      BatchTile tile;
+      tile.input = input;
+      tile.cut = true;
+      tile.name = tileNameFor(
+          fs::path(concat(input.stem().string(), "_", key.first, "_", key.second, ".las")), used);
+      tile.points = c.points;
+      tile.bounds = c.bounds;
+      tile.core = {double(key.first) * side, double(key.second) * side,
+                   double(key.first + 1) * side, double(key.second + 1) * side};
+      if (c.zs.empty()) c.zs.push_back(0);
+      tile.zLow = percentile(c.zs, 0.01);
+      tile.zHigh = percentile(c.zs, 0.999);
+      plan.tiles.push_back(tile);
+    }
+  } catch (const Error& err) {
+    failed.name = tileNameFor(input, used);
+    failed.error = err.what();
+    plan.tiles.push_back(failed);
+  }
+}
+
 BatchPlan planBatch(const json& userScene, const fs::path& baseDir,
-                    const std::vector<fs::path>& tiles, const fs::path& outDir) {
+                    const std::vector<fs::path>& tiles, const fs::path& outDir,
+                    double tileSizeM) {
   if (tiles.empty()) throw Error("batch: no tiles given");
+  if (!(tileSizeM >= 0 && std::isfinite(tileSizeM)))
+    throw Error(concat("batch: --tile-size must be > 0 metres (got ", tileSizeM, ")"));
   if (!userScene.is_object()) throw Error("batch: the scene must be a JSON object");
   BatchPlan plan;
   plan.scene = userScene;
+  plan.tileSizeM = tileSizeM;
   plan.baseDir = fs::absolute(baseDir);
   plan.outDir = fs::absolute(outDir).lexically_normal();
   // Options the buffer depends on, from the scene over the defaults.
@@ -271,6 +338,9 @@ BatchPlan planBatch(const json& userScene, const fs::path& baseDir,
     throw Error(concat("batch: scene: ", e.what()));
   }
   if (!(plan.gridM > 0)) throw Error("batch: dtm.resolution must be positive");
+  if (tileSizeM > 0 && std::abs(tileSizeM / plan.gridM - std::round(tileSizeM / plan.gridM)) > 1e-9)
+    throw Error(concat("batch: --tile-size ", tileSizeM, " m must be a whole multiple of ",
+                       "dtm.resolution (", plan.gridM, " m), so that the tiles' rasters meet"));
   if (!(plan.incidenceDeg > 0 && plan.incidenceDeg < 90))
     throw Error("batch: sensor.incidence_deg must be between 0 and 90 degrees");
 
@@ -280,6 +350,10 @@ BatchPlan planBatch(const json& userScene, const fs::path& baseDir,
   for (const fs::path& path : tiles) {
     BatchTile tile;
     tile.input = fs::absolute(path).lexically_normal();
+    if (tileSizeM > 0) {
+      cutIntoTiles(tile.input, tileSizeM, used, unitKnown, crsWkt, plan);
+      continue;
+    }
     tile.name = tileNameFor(path, used);
     try {
       if (!fs::exists(tile.input)) throw Error(concat(tile.input.string(), ": no such file"));
@@ -333,7 +407,7 @@ BatchPlan planBatch(const json& userScene, const fs::path& baseDir,
   }
   plan.coreGrid = g;
   for (BatchTile& t : plan.tiles) {
-    if (!t.error.empty()) continue;
+    if (!t.error.empty() || t.cut) continue;
     t.core = {std::round(t.bounds.minX / g) * g, std::round(t.bounds.minY / g) * g,
               std::round(t.bounds.maxX / g) * g, std::round(t.bounds.maxY / g) * g};
     if (t.core.maxX <= t.core.minX) t.core.maxX = t.core.minX + g;
@@ -382,6 +456,7 @@ void writePlan(const BatchPlan& plan) {
                      {"z_high", t.zHigh},
                      {"h_max_m", t.hMaxM},
                      {"buffer_m", t.bufferM},
+                     {"cut", t.cut},
                      {"error", t.error}});
   const json j = {{"scene", plan.scene},
                   {"base_dir", plan.baseDir.string()},
@@ -392,6 +467,7 @@ void writePlan(const BatchPlan& plan) {
                   {"buffer_m", plan.bufferM},
                   {"grid_m", plan.gridM},
                   {"core_grid", plan.coreGrid},
+                  {"tile_size_m", plan.tileSizeM},
                   {"tiles", tiles}};
   ensureDirectory(plan.outDir);
   writeFileAtomic(plan.outDir / "batch.json", j.dump(2));
@@ -415,6 +491,7 @@ BatchPlan readPlan(const fs::path& outDir) {
     plan.bufferM = j.at("buffer_m");
     plan.gridM = j.at("grid_m");
     plan.coreGrid = j.at("core_grid");
+    plan.tileSizeM = j.value("tile_size_m", 0.0);
     for (const json& t : j.at("tiles")) {
       BatchTile tile;
       tile.name = t.at("name");
@@ -427,6 +504,7 @@ BatchPlan readPlan(const fs::path& outDir) {
       // Plans written before per-tile buffers: the global one.
       tile.hMaxM = t.value("h_max_m", plan.hMaxM);
       tile.bufferM = t.value("buffer_m", plan.bufferM);
+      tile.cut = t.value("cut", false);
       tile.error = t.at("error");
       plan.tiles.push_back(tile);
     }
@@ -465,10 +543,14 @@ TileResult processTile(const BatchPlan& plan, std::size_t index) {
                  tile.bufferM);
     if (!fs::exists(input)) {  // atomic: present means complete
       bool crsSet = false;
+      std::set<fs::path> readFiles;  // tiles cut from one file: the file is read once
+      ReadOptions byBox;  // a COPC file decodes only the octree nodes that meet the box
+      byBox.box = std::array<double, 4>{wanted.minX, wanted.minY, wanted.maxX, wanted.maxY};
       for (std::size_t j = 0; j < plan.tiles.size(); ++j) {
         const BatchTile& other = plan.tiles[j];
         if (!other.error.empty() || !other.bounds.intersects(wanted)) continue;
-        const PointCloud cloud = readPointCloud(other.input);
+        if (!readFiles.insert(other.input).second) continue;
+        const PointCloud cloud = readPointCloud(other.input, byBox);
         std::vector<std::size_t> keep;
         for (std::size_t i = 0; i < cloud.size(); ++i)
           if (wanted.contains(cloud.x[i], cloud.y[i])) keep.push_back(i);

@@ -833,7 +833,8 @@ class ProductsStage final : public Stage {
   json options(const Context& c) const override { return c.scene["products"]; }
   std::string run(Context& c) override {
     return writeProducts(c.out, c.cloud, c.acquisition,
-                         opt<double>(c.scene["products"], "geocode_resolution_m"));
+                         opt<double>(c.scene["products"], "geocode_resolution_m"),
+                         c.scene["crs"].get<std::string>());
   }
 };
 

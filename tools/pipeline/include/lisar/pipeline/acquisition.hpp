@@ -57,7 +57,9 @@ std::string roughnessBandFor(const nlohmann::json& sensor);
 TriangleMesh warpForExactGeometry(const Acquisition& acquisition, const TriangleMesh& mesh);
 
 // The products stage: products/geocoded.tif and products/radar.json; returns the summary note.
+// sceneCrs: the scene's `crs` key, for a cloud whose file has none (as the chain read it).
 std::string writeProducts(const std::filesystem::path& out, const std::filesystem::path& cloud,
-                          const Acquisition& acquisition, double resolutionM);
+                          const Acquisition& acquisition, double resolutionM,
+                          const std::string& sceneCrs = "");
 
 }  // namespace lisar::pipeline

@@ -46,6 +46,10 @@ struct BatchTile {
   std::filesystem::path input;
   Extent bounds;  // of the points (tile units)
   Extent core;    // bounds snapped to the core lattice (tile units)
+  // Cut from a larger file (`--tile-size`): the core is this lattice cell of the file, and the
+  // tile's points are read from the file by bounding box (a COPC file decodes only the octree
+  // nodes that meet it).
+  bool cut = false;
   std::uint64_t points = 0;
   double zLow = 0, zHigh = 0;  // 1st and 99.9th percentile of z (metres)
   // This tile's h_max: the largest height spread (zHigh - zLow) of the tiles whose tallest
@@ -66,6 +70,7 @@ struct BatchPlan {
   double bufferM = 0;         // the largest tile buffer, metres
   double gridM = 1;           // DTM cell
   double coreGrid = 1;        // lattice the cores are snapped to (tile units)
+  double tileSizeM = 0;       // > 0: each input file cut into square tiles of this side
   std::vector<BatchTile> tiles;
 
   // Tile i's buffer in tile units.
@@ -83,10 +88,13 @@ double batchBufferM(double groundWindowM, double hMaxM, double incidenceDeg, dou
 void assignTileBuffers(BatchPlan& plan);
 
 // Reads every tile once (header, z percentiles) and builds the plan. Unreadable tiles are kept
-// with their error (reported as failed when run; their neighbours go on without them).
+// with their error (reported as failed when run; their neighbours go on without them). With
+// tileSizeM > 0 every input is cut into the cells of a square lattice of that side (metres,
+// anchored at multiples of it) that hold points, without writing the cut tiles: each is read
+// from its file by bounding box when it runs (COPC: only the nodes that meet the box).
 BatchPlan planBatch(const nlohmann::json& scene, const std::filesystem::path& baseDir,
                     const std::vector<std::filesystem::path>& tiles,
-                    const std::filesystem::path& outDir);
+                    const std::filesystem::path& outDir, double tileSizeM = 0);
 void writePlan(const BatchPlan& plan);  // DIR/batch.json, atomically
 BatchPlan readPlan(const std::filesystem::path& outDir);
 
