@@ -120,6 +120,10 @@ lisar::tools::Action setup(CLI::App& sub) {
     if (!result.firstLastAvailable)
       std::printf("roughness: first/last-pulse statistics unavailable: %s\n",
                   result.firstLastNote.c_str());
+    if (result.noisePoints + result.outlierPoints)
+      std::printf("roughness: left out of the regions: %llu noise-class points, %llu far outliers\n",
+                  (unsigned long long)result.noisePoints,
+                  (unsigned long long)result.outlierPoints);
     if (result.pointsWithoutHeight)
       std::fprintf(stderr, "lisar: warning: %llu points have no height above ground (outside "
                            "the DTM or over its nodata)\n",

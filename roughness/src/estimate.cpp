@@ -9,6 +9,7 @@
 
 #include "lisar/core/crs.hpp"
 #include "lisar/core/error.hpp"
+#include "lisar/lidar/extent.hpp"
 #include "parallel.hpp"
 
 namespace lisar::roughness {
@@ -1188,6 +1189,19 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
     tMin = std::min(tMin, sc.tMin), tMax = std::max(tMax, sc.tMax);
     timeSorted = timeSorted && sc.sorted;
   }
+  // The grids span the points that matter: noise classes and far outliers (one noise point 15 km
+  // away made a 15 km grid) neither stretch them nor join a region.
+  const RobustExtent robust = robustXyExtent(cloud);
+  const bool screened = robust.noise + robust.outliers > 0 && robust.noise + robust.outliers < n;
+  if (screened) {
+    extent = {robust.minX, robust.minY, robust.maxX, robust.maxY};
+    result.noisePoints = robust.noise;
+    result.outlierPoints = robust.outliers;
+  }
+  auto leftOut = [&](std::size_t i) {
+    return screened && (!robust.accepts(cloud.x[i], cloud.y[i]) ||
+                        (cloud.hasClassification() && isNoiseClass(cloud.classification[i])));
+  };
 
   // Height above ground, metres.
   FloatBuffer hag(n);  // every element written below
@@ -1247,6 +1261,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
     membership = membershipFrom(
         n,
         [&](std::size_t i) {
+          if (leftOut(i)) return std::int64_t(-1);
           const int c = cellIndex(cloud.x[i], ox, inv, grid.cols);
           const int r = cellIndex(oy - cloud.y[i], 0.0, inv, grid.rows);
           return std::int64_t(r) * grid.cols + c;
@@ -1293,6 +1308,7 @@ RoughnessResult estimateRoughness(const PointCloud& cloud, const RasterF* dtm,
     keys.reserve(n);
     for (std::size_t i = 0; i < n; ++i) {
       if (cloud.hasReturns() && cloud.returnNumber[i] != 1) continue;
+      if (leftOut(i)) continue;
       const std::uint64_t c = std::uint64_t(cellIndex(cloud.x[i], ox, inv, grid.cols)) +
                               std::uint64_t(cellIndex(oy - cloud.y[i], 0.0, inv, grid.rows)) *
                                   std::uint64_t(grid.cols);

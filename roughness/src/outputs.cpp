@@ -462,7 +462,9 @@ std::vector<std::filesystem::path> writeRoughnessOutputs(const RoughnessResult& 
     if (result.kind == RegionKind::Grid) doc["regions"]["cell_m"] = estimate.regions.gridSizeM;
     doc["points"] = {{"total", result.totalPoints},
                      {"without_height", result.pointsWithoutHeight},
-                     {"bad_return_numbers", result.badReturnNumbers}};
+                     {"bad_return_numbers", result.badReturnNumbers},
+                     {"noise_points", result.noisePoints},
+                     {"outlier_points", result.outlierPoints}};
     doc["height_source"] = result.heightSource;
     doc["surface_points"] = surfacePointsName(estimate.surface);
     doc["min_points"] = estimate.minPoints;

@@ -365,10 +365,13 @@ TEST(RoughnessEstimate, OneCentimetreCellsWorkOnSmallCloudsAndAreRefusedWhereToo
     ASSERT_TRUE(s.estimated);
     ASSERT_LT(s.sigmaH, 0.006);
   }
-  // 1 cm cells over 10 km: 1e12 cells would need terabytes: refused before allocating.
-  cloud.x.push_back(10000.0);
-  cloud.y.push_back(10000.0);
-  cloud.z.push_back(100.0);
+  // 1 cm cells over 10 km: 1e12 cells would need terabytes: refused before allocating. (A line
+  // of points across the 10 km: a single far point would be an outlier, left out of the grid.)
+  for (int i = 0; i <= 2000; ++i) {
+    cloud.x.push_back(5.0 * i);
+    cloud.y.push_back(5.0 * i);
+    cloud.z.push_back(100.0);
+  }
   try {
     estimateRoughness(cloud, &dtm, gridOptions(0.01));
     FAIL();
@@ -767,6 +770,36 @@ TEST(RoughnessEstimate, ResultsIndependentOfThreadCount) {
     EXPECT_TRUE(std::any_of(a.stats.begin(), a.stats.end(), [](const RegionStats& st) {
       return st.envelope == 1 && st.detrendPlanes == 2;
     }));
+  }
+}
+
+// Issue 20: one noise point (class 7) 500 m away and one unclassified point 15 km away neither
+// stretch the grid nor join a region: the result is the clean cloud's, cell for cell.
+TEST(RoughnessEstimate, NoiseAndFarOutliersDoNotStretchTheGridOrJoinARegion) {
+  PointCloud clean;
+  addNoisyPlane(clean, 513000, 5403000, 20.0, 2000, 0.1, 0, 0, 0, 11);
+  clean.classification.assign(clean.size(), 2);
+  PointCloud dirty = clean;
+  auto add = [&](double x, double y, double z, std::uint8_t c) {
+    dirty.x.push_back(x), dirty.y.push_back(y), dirty.z.push_back(z);
+    dirty.classification.push_back(c);
+  };
+  add(513500, 5403010, 40.0, 7);    // low noise, 500 m east
+  add(528000, 5403010, 100.0, 1);   // 15 km east
+  const RasterF dtm = flatDtm(513000, 5403000, 20.0, 100.0f);
+  const RoughnessResult r0 = estimateRoughness(clean, &dtm, gridOptions(10.0));
+  const RoughnessResult r1 = estimateRoughness(dirty, &dtm, gridOptions(10.0));
+  EXPECT_EQ(r0.noisePoints + r0.outlierPoints, 0u);
+  EXPECT_EQ(r1.noisePoints, 1u);
+  EXPECT_EQ(r1.outlierPoints, 1u);
+  EXPECT_EQ(r1.regionRaster.cols, r0.regionRaster.cols);
+  EXPECT_EQ(r1.regionRaster.rows, r0.regionRaster.rows);
+  ASSERT_EQ(r1.regions.size(), 4u);
+  ASSERT_EQ(r1.regions.size(), r0.regions.size());
+  for (std::size_t i = 0; i < r0.regions.size(); ++i) {
+    EXPECT_EQ(r1.regions[i].id, r0.regions[i].id);
+    EXPECT_EQ(r1.stats[i].points, r0.stats[i].points);
+    EXPECT_EQ(r1.stats[i].sigmaH, r0.stats[i].sigmaH);
   }
 }
 

@@ -661,7 +661,11 @@ class RoughnessStage final : public Stage {
     roughness::writeRoughnessOutputs(result, estimate, output, c.out / "roughness");
     std::size_t estimated = 0;
     for (const auto& s : result.stats) estimated += s.estimated;
-    return concat(result.regions.size(), " regions, ", estimated, " estimated");
+    std::string left;
+    if (result.noisePoints + result.outlierPoints)
+      left = concat("; left out: ", result.noisePoints, " noise, ", result.outlierPoints,
+                    " far outliers");
+    return concat(result.regions.size(), " regions, ", estimated, " estimated", left);
   }
 };
 

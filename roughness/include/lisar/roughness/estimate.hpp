@@ -136,6 +136,9 @@ struct RoughnessResult {
   double hToMetre = 1.0;  // the cloud's horizontal unit in metres
   // Whole-cloud facts for the report.
   std::uint64_t totalPoints = 0, pointsWithoutHeight = 0, badReturnNumbers = 0;
+  // Left out of every region and of the grids' extent (lisar/lidar/extent.hpp): points of the
+  // noise classes 7 and 18, and far outliers.
+  std::uint64_t noisePoints = 0, outlierPoints = 0;
   bool returnsAvailable = false;    // multi-return share computed
   bool firstLastAvailable = false;  // first-minus-last computed
   std::string firstLastNote;        // why first/last statistics are unavailable
