@@ -33,4 +33,7 @@ struct CommandResult {
 // Runs the built lisar binary with the given argument string (shell-quoted by the caller).
 CommandResult runLisar(const std::string& args);
 
+// The whole content of a file, byte for byte ("" when it cannot be opened).
+std::string readFile(const std::filesystem::path& path);
+
 }  // namespace lisar::test

@@ -30,6 +30,13 @@ std::filesystem::path dataDir() {
   return env;
 }
 
+std::string readFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 CommandResult runLisar(const std::string& args) {
   TempDir dir;
   const auto out = dir / "stdout", err = dir / "stderr";

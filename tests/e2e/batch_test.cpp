@@ -26,13 +26,6 @@ using nlohmann::json;
 
 void writeJson(const fs::path& path, const json& j) { std::ofstream(path) << j.dump(2); }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 // The scene of every run: no speckle, so that whole and tiled SAR images compare pixel by pixel
 // (ground: auto, i.e. the synthetic cloud's own classes; SMRF depends on the extent it sees
 // even far from any seam, see docs/notes/issue-9.md).
@@ -60,7 +53,7 @@ bool slurmUp(std::string* why) {
 void runOnSlurm(const std::string& args, const fs::path& out) {
   const auto r = test::runLisar("batch --slurm " + args + " -o " + out.string());
   ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
-  const json jobs = json::parse(slurp(out / "slurm" / "jobs.json"));
+  const json jobs = json::parse(test::readFile(out / "slurm" / "jobs.json"));
   const std::string arrayJob = jobs["array"], mosaicJob = jobs["mosaic"];
   EXPECT_NE(r.out.find("array job " + arrayJob + " ("), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("mosaic job " + mosaicJob + " (afterok:" + arrayJob + ")"),
@@ -164,7 +157,7 @@ struct Seams {
   }
 };
 Seams seamsOf(const fs::path& batchDir) {
-  const json plan = json::parse(slurp(batchDir / "batch.json"));
+  const json plan = json::parse(test::readFile(batchDir / "batch.json"));
   double maxX = -INFINITY, maxY = -INFINITY;
   for (const json& t : plan["tiles"]) {
     maxX = std::max(maxX, t["core"][2].get<double>());
@@ -219,7 +212,7 @@ TEST_F(BatchCity, EveryTileDoneAndTheSummarySaysSo) {
             std::string::npos)
       << gCity->batch9.out;
   for (const auto& [name, count] : kBatches) {
-    const json plan = json::parse(slurp(path(name) / "batch.json"));
+    const json plan = json::parse(test::readFile(path(name) / "batch.json"));
     // h_max from the data: the city's buildings stand up to a few tens of metres.
     EXPECT_GT(plan["h_max_m"].get<double>(), 5);
     EXPECT_LT(plan["h_max_m"].get<double>(), 80);
@@ -246,7 +239,7 @@ TEST_F(BatchCity, EveryTileDoneAndTheSummarySaysSo) {
                   t["name"].get<std::string>().c_str(), t["h_max_m"].get<double>(), b,
                   static_cast<unsigned long long>(h.pointCount));
     }
-    const json summary = json::parse(slurp(path(name) / "summary.json"));
+    const json summary = json::parse(test::readFile(path(name) / "summary.json"));
     ASSERT_EQ(summary["tiles"].size(), count);
     for (const json& t : summary["tiles"]) EXPECT_GT(t["peak_rss_kb"].get<long>(), 0);
   }
@@ -375,7 +368,7 @@ struct RadarMosaic {
 RadarMosaic readRadarMosaic(const fs::path& batchDir) {
   RadarMosaic m;
   m.image = readExr(batchDir / "mosaic/sar/image.exr");
-  m.meta = json::parse(slurp(batchDir / "mosaic/sar/metadata.json"));
+  m.meta = json::parse(test::readFile(batchDir / "mosaic/sar/metadata.json"));
   const json& g = m.meta["grid"];
   m.row0 = std::llround(g["azimuth0_m"].get<double>() / g["azimuth_spacing_m"].get<double>());
   m.col0 = std::llround(g["range0_m"].get<double>() / g["range_spacing_m"].get<double>());
@@ -512,18 +505,18 @@ TEST_F(BatchCity, RadarGeometryMosaicMatchesTheWholeCityOnTheSameLattice) {
 TEST_F(BatchCity, MosaicOnlyWritesTheRadarMosaicAgain) {
   // What the Slurm mosaic job runs: `lisar batch --mosaic-only -o DIR`.
   const fs::path sar = path("batch9/mosaic/sar");
-  const std::string before = slurp(sar / "image.exr"), meta = slurp(sar / "metadata.json");
+  const std::string before = test::readFile(sar / "image.exr"), meta = test::readFile(sar / "metadata.json");
   fs::remove_all(sar);
   const auto r = test::runLisar("batch --mosaic-only -o " + path("batch9").string());
   ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
   EXPECT_NE(r.out.find((sar / "image.exr").string()), std::string::npos) << r.out;
   EXPECT_NE(r.out.find((sar / "quicklook.png").string()), std::string::npos) << r.out;
-  EXPECT_EQ(slurp(sar / "image.exr"), before);
-  EXPECT_EQ(slurp(sar / "metadata.json"), meta);
+  EXPECT_EQ(test::readFile(sar / "image.exr"), before);
+  EXPECT_EQ(test::readFile(sar / "metadata.json"), meta);
 }
 
 TEST_F(BatchCity, ResumesOnlyTheTileWhoseDoneMarkerIsGone) {
-  const json plan = json::parse(slurp(path("batch/batch.json")));
+  const json plan = json::parse(test::readFile(path("batch/batch.json")));
   const std::string redo = plan["tiles"][1]["name"], keep = plan["tiles"][2]["name"];
   const fs::path redoDir = path("batch/tiles") / redo;
   const auto keptTime = fs::last_write_time(path("batch/tiles") / keep / "DONE");
@@ -547,7 +540,7 @@ TEST_F(BatchCity, ResumesOnlyTheTileWhoseDoneMarkerIsGone) {
 
 TEST_F(BatchCity, AFailingTileIsReportedTheOthersFinishAndTheExitIsNonZero) {
   // A LAS whose header promises more points than the file holds.
-  const std::string good = slurp(gCity->tiles[0]);
+  const std::string good = test::readFile(gCity->tiles[0]);
   std::ofstream(path("corrupt.las"), std::ios::binary) << good.substr(0, good.size() / 2);
   const auto r =
       test::runLisar("batch " + path("scene.json").string() + " " + gCity->tiles[0].string() + " " +
@@ -569,8 +562,8 @@ TEST_F(BatchCity, SlurmArrayGivesTheSameMosaicAsTheLocalBatch) {
   runOnSlurm(path("scene.json").string() + tileArgs(gCity->tiles), path("slurm"));
   for (const auto& t : gCity->tiles)
     EXPECT_TRUE(fs::exists(path("slurm/tiles") / t.stem() / "DONE"))
-        << slurp(path("slurm/slurm/tile-0.log"));
-  ASSERT_TRUE(fs::exists(path("slurm/mosaic/dtm.tif"))) << slurp(path("slurm/slurm/mosaic.log"));
+        << test::readFile(path("slurm/slurm/tile-0.log"));
+  ASSERT_TRUE(fs::exists(path("slurm/mosaic/dtm.tif"))) << test::readFile(path("slurm/slurm/mosaic.log"));
   // The mosaic job writes the radar-geometry mosaic too: the same as the local batch's.
   const ExrImage localSar = readExr(path("batch/mosaic/sar/image.exr"));
   const ExrImage slurmSar = readExr(path("slurm/mosaic/sar/image.exr"));
@@ -620,7 +613,7 @@ std::vector<fs::path> realTiles(const fs::path& data) {
 
 // The mosaic covers the union of the tiles' cores, without holes along the seams.
 void expectSeamlessRealMosaic(const fs::path& out) {
-  const json plan = json::parse(slurp(out / "batch.json"));
+  const json plan = json::parse(test::readFile(out / "batch.json"));
   double minX = INFINITY, maxX = -INFINITY, minY = INFINITY, maxY = -INFINITY;
   for (const json& t : plan["tiles"]) {
     minX = std::min(minX, t["core"][0].get<double>());
@@ -682,9 +675,9 @@ TEST(BatchSlurm, RealTilesThroughAnArrayJobAndADependentMosaic) {
   runOnSlurm((dir / "scene.json").string() + tileArgs(realTiles(data)), dir / "out");
   for (int i = 0; i < 4; ++i)
     EXPECT_TRUE(fs::exists(dir / "out" / "tiles" / concat("mock_collection_", i) / "DONE"))
-        << slurp(dir / "out" / "slurm" / concat("tile-", i, ".log"));
+        << test::readFile(dir / "out" / "slurm" / concat("tile-", i, ".log"));
   ASSERT_TRUE(fs::exists(dir / "out" / "mosaic" / "dtm.tif"))
-      << slurp(dir / "out" / "slurm" / "mosaic.log");
+      << test::readFile(dir / "out" / "slurm" / "mosaic.log");
   expectSeamlessRealMosaic(dir / "out");
 }
 

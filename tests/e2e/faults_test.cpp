@@ -50,27 +50,14 @@ test::CommandResult run(const std::string& args, const std::string& env = "", in
   const int status = std::system(command.c_str());
   test::CommandResult r;
   r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  auto slurp = [](const fs::path& p) {
-    std::ifstream f(p);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-  };
-  r.out = slurp(out);
-  r.err = slurp(err);
+  r.out = test::readFile(out);
+  r.err = test::readFile(err);
   return r;
 }
 
 // Caps the address space of a command where an older build would allocate tens of GB (the "before"
 // column of the note's table is taken with LISAR_FAULTS_BINARY on a shared machine).
 const std::string kCapped = "ulimit -v 8000000;";
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
 
 void writeText(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
 
@@ -191,13 +178,13 @@ void expectFailedOverwriteKeepsPrevious(SmallDisk& disk, const std::string& name
   const fs::path target = disk.path() / name;
   auto r = run(first + " -o " + target.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const std::string good = slurp(target);
+  const std::string good = test::readFile(target);
   ASSERT_FALSE(good.empty());
   disk.leaveFree(freeBytes);
   r = run(second + " -o " + target.string());
   EXPECT_NE(r.exitCode, 0) << name << ": a write to a full disk passed\n" << r.err;
   EXPECT_NE(r.err.find(target.string()), std::string::npos) << r.err;
-  EXPECT_TRUE(slurp(target) == good) << name << ": the previous file was destroyed";
+  EXPECT_TRUE(test::readFile(target) == good) << name << ": the previous file was destroyed";
   EXPECT_EQ(debris(disk.path()), std::vector<std::string>{}) << name;
   fs::remove(target);
   fs::remove(disk.path() / "filler");
@@ -238,7 +225,7 @@ TEST(Faults, Case1FullDiskEveryOutputKindFailsNamingTheFile) {
   EXPECT_NE(r.err.find((disk.path() / "rough").string()), std::string::npos) << r.err;
   EXPECT_EQ(debris(disk.path()), std::vector<std::string>{});
   if (fs::exists(disk.path() / "rough" / "regions.geojson")) {
-    EXPECT_NO_THROW(json::parse(slurp(disk.path() / "rough" / "regions.geojson")));
+    EXPECT_NO_THROW(json::parse(test::readFile(disk.path() / "rough" / "regions.geojson")));
   }
   fs::remove_all(disk.path() / "rough");
   // The SAR outputs (EXR, PNG, JSON) of `lisar simulate`.
@@ -263,7 +250,7 @@ TEST(Faults, Case1FullDiskRunNeverStampsAFailedStage) {
   writeText(dir / "scene.json", scene.dump());
   auto r = run("run " + (dir / "scene.json").string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const std::string goodDtm = slurp(out / "dtm.tif");
+  const std::string goodDtm = test::readFile(out / "dtm.tif");
   // Then a finer DTM with 24 KB left: the dtm stage cannot write it.
   scene["dtm"] = {{"resolution", 0.25}};
   writeText(dir / "scene.json", scene.dump());
@@ -274,10 +261,10 @@ TEST(Faults, Case1FullDiskRunNeverStampsAFailedStage) {
             std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(out / ".lisar" / "dtm.json")) << "the failed dtm stage is stamped";
-  EXPECT_TRUE(slurp(out / "dtm.tif") == goodDtm) << "the previous dtm.tif was destroyed";
+  EXPECT_TRUE(test::readFile(out / "dtm.tif") == goodDtm) << "the previous dtm.tif was destroyed";
   EXPECT_EQ(debris(out), std::vector<std::string>{});
   for (const auto& e : fs::directory_iterator(out / ".lisar"))  // every stamp whole
-    EXPECT_NO_THROW(json::parse(slurp(e.path()))) << e.path();
+    EXPECT_NO_THROW(json::parse(test::readFile(e.path()))) << e.path();
 }
 
 // ---- Case 2: grazing incidence ---------------------------------------------------------------
@@ -462,7 +449,7 @@ TEST(Faults, Case6WavelengthIsUsableInRun) {
                 .dump());
   const auto r = run("run " + (dir / "scene.json").string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const json meta = json::parse(slurp(dir / "out" / "sar" / "metadata.json"));
+  const json meta = json::parse(test::readFile(dir / "out" / "sar" / "metadata.json"));
   EXPECT_EQ(meta["sensor"]["wavelength_m"], 0.056);
   EXPECT_FALSE(meta["sensor"].contains("band"));
   EXPECT_TRUE(fs::exists(dir / "out" / "roughness" / "material_C.tif"));  // C: 5.6 cm

@@ -16,13 +16,6 @@
 namespace lisar {
 namespace {
 
-std::string bytesOf(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 TEST(LazEndToEnd, RunOnAhn3WithCompressedIntermediates) {
   LISAR_REQUIRE_DATA(data);
   test::TempDir dir;
@@ -117,7 +110,7 @@ TEST(LazEndToEnd, TranslateKeepsEveryByteCompressionDoesNotChange) {
   ASSERT_EQ(test::runLisar("translate " + (dir / "a.laz").string() + " " + (dir / "b.las").string())
                 .exitCode,
             0);
-  EXPECT_TRUE(bytesOf(dir / "b.las") == bytesOf(las));  // header, VLRs, EVLRs, records
+  EXPECT_TRUE(test::readFile(dir / "b.las") == test::readFile(las));  // header, VLRs, EVLRs, records
   // LASzip's own LAZ of the same file has the same size: the same chunk bytes and table (the
   // LASzip VLR's version fields and description differ).
   EXPECT_EQ(std::filesystem::file_size(dir / "a.laz"),

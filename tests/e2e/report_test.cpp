@@ -22,17 +22,10 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string readText(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // The scene of the main job, read from scripts/demo.sh (its here-document), so the test runs
 // exactly what a new user runs.
 json demoScene() {
-  const std::string script = readText(fs::path(LISAR_SOURCE_DIR) / "scripts" / "demo.sh");
+  const std::string script = test::readFile(fs::path(LISAR_SOURCE_DIR) / "scripts" / "demo.sh");
   const auto start = script.find("<<'JSON'\n");
   const auto end = script.find("\nJSON\n", start);
   if (start == std::string::npos || end == std::string::npos) return json();
@@ -43,7 +36,7 @@ json demoScene() {
 // present, no network.
 void expectCompleteReport(const fs::path& out) {
   ASSERT_TRUE(fs::exists(out / "report.html"));
-  const std::string html = readText(out / "report.html");
+  const std::string html = test::readFile(out / "report.html");
   EXPECT_EQ(test::checkWellFormed(html), "");
   for (const std::string& f : test::referencedFiles(html))
     EXPECT_TRUE(fs::exists(out / f)) << "report.html references a missing file: " << f;
@@ -105,7 +98,7 @@ TEST(Report, DemoSceneRendersInHeadlessChromium) {
   if (browser.empty()) GTEST_SKIP() << "chromium is not installed: skipping the browser check";
   // 1. Every image decoded: a copy of the page (same folder, so relative paths hold) with a
   // script that records each <img>'s state into the DOM, read back with --dump-dom.
-  std::string html = readText(out / "report.html");
+  std::string html = test::readFile(out / "report.html");
   std::size_t images = 0;
   for (std::size_t p = html.find("<img "); p != std::string::npos; p = html.find("<img ", p + 1))
     ++images;
@@ -123,8 +116,8 @@ TEST(Report, DemoSceneRendersInHeadlessChromium) {
       "timeout 180 ", browser, " ", browserFlags(profile),
       "--virtual-time-budget=10000 --dump-dom 'file://", (out / "report_check.html").string(),
       "' >", (dir / "dom.html").string(), " 2>", (dir / "chromium.log").string()));
-  ASSERT_EQ(dom, 0) << readText(dir / "chromium.log");
-  const std::string dumped = readText(dir / "dom.html");
+  ASSERT_EQ(dom, 0) << test::readFile(dir / "chromium.log");
+  const std::string dumped = test::readFile(dir / "dom.html");
   const std::string expected = concat("images=", images, " loaded=", images, " broken=;");
   EXPECT_NE(dumped.find(expected), std::string::npos)
       << "expected " << expected << "; "
@@ -141,8 +134,8 @@ TEST(Report, DemoSceneRendersInHeadlessChromium) {
              "--window-size=1280,2400 --virtual-time-budget=10000 --screenshot=", shot.string(),
              " 'file://", (out / "report.html").string(), "' >>", (dir / "chromium.log").string(),
              " 2>&1"));
-  ASSERT_EQ(screenshot, 0) << readText(dir / "chromium.log");
-  ASSERT_TRUE(fs::exists(shot)) << readText(dir / "chromium.log");
+  ASSERT_EQ(screenshot, 0) << test::readFile(dir / "chromium.log");
+  ASSERT_TRUE(fs::exists(shot)) << test::readFile(dir / "chromium.log");
   const RasterF r = readRasterF(shot, 1), g = readRasterF(shot, 2), b = readRasterF(shot, 3);
   ASSERT_EQ(r.cols, 1280);
   std::size_t inked = 0, coloured = 0;
@@ -182,7 +175,7 @@ TEST(Report, AutzenRunWritesTheReportAndEveryQuicklook) {
   const auto again = test::runLisar("run " + (dir / "scene.json").string());
   ASSERT_EQ(again.exitCode, 0) << again.err;
   EXPECT_NE(again.out.find("quicklooks up to date"), std::string::npos) << again.out;
-  EXPECT_NE(readText(dir / "out" / "report.html").find("up to date"), std::string::npos);
+  EXPECT_NE(test::readFile(dir / "out" / "report.html").find("up to date"), std::string::npos);
 }
 
 std::size_t countOf(const std::string& text, const std::string& what) {
@@ -203,7 +196,7 @@ TEST(Report, BatchReportMapsEveryTileByStatusAndShowsTheMosaic) {
   std::istringstream lines(r.out);
   for (std::string line; std::getline(lines, line);) tiles += " " + line;
   // A fifth tile that cannot be read: its header promises more points than the file holds.
-  const std::string good = readText(d / "tiles" / "cloud_0_0.las");
+  const std::string good = test::readFile(d / "tiles" / "cloud_0_0.las");
   std::ofstream(d / "corrupt.las", std::ios::binary) << good.substr(0, good.size() / 2);
   tiles += " " + (d / "corrupt.las").string();
   std::ofstream(d / "scene.json") << json{{"sensor", {{"speckle", false}}}}.dump();
@@ -213,7 +206,7 @@ TEST(Report, BatchReportMapsEveryTileByStatusAndShowsTheMosaic) {
   EXPECT_EQ(r.exitCode, 1) << r.out << r.err;  // the corrupt tile fails, the others finish
   EXPECT_NE(r.out.find("report -> " + (d / "b" / "report.html").string()), std::string::npos)
       << r.out;
-  std::string html = readText(d / "b" / "report.html");
+  std::string html = test::readFile(d / "b" / "report.html");
   EXPECT_EQ(test::checkWellFormed(html), "");
   for (const std::string& f : test::referencedFiles(html))
     EXPECT_TRUE(fs::exists(d / "b" / f)) << "missing " << f;
@@ -230,7 +223,7 @@ TEST(Report, BatchReportMapsEveryTileByStatusAndShowsTheMosaic) {
   EXPECT_EQ(countOf(html, "/run/report.html\">"), 4u);  // each finished tile's own report
   // Again: the four are skipped as up to date.
   r = test::runLisar(batch);
-  html = readText(d / "b" / "report.html");
+  html = test::readFile(d / "b" / "report.html");
   EXPECT_EQ(countOf(html, "fill=\"#2c7bb6\" fill-opacity=\"0.55\" stroke=\"#222\"><title>"), 4u);
   EXPECT_EQ(countOf(html, "<td>skipped (up to date)</td>"), 4u);
 }

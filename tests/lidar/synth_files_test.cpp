@@ -19,13 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 const char* const kFiles[] = {
     "cloud.las",         "truth/dtm.tif",       "truth/dsm.tif",           "truth/regions.tif",
     "truth/regions.csv", "truth/materials.csv", "truth/buildings.geojson", "truth/scene.ply",
@@ -49,13 +42,13 @@ TEST(SynthFiles, SameSeedGivesByteIdenticalFilesOtherSeedDoesNot) {
   writeCity(generateCity(o), dir / "c");
   for (const char* f : kFiles) {
     ASSERT_TRUE(fs::exists(dir / "a" / f)) << f;
-    const std::string a = slurp(dir / "a" / f);
+    const std::string a = test::readFile(dir / "a" / f);
     EXPECT_GT(a.size(), 100u) << f;
-    EXPECT_TRUE(a == slurp(dir / "b" / f)) << f << " differs for the same seed";
+    EXPECT_TRUE(a == test::readFile(dir / "b" / f)) << f << " differs for the same seed";
   }
-  EXPECT_FALSE(slurp(dir / "a" / "cloud.las") == slurp(dir / "c" / "cloud.las"));
-  EXPECT_FALSE(slurp(dir / "a" / "truth/buildings.geojson") ==
-               slurp(dir / "c" / "truth/buildings.geojson"));
+  EXPECT_FALSE(test::readFile(dir / "a" / "cloud.las") == test::readFile(dir / "c" / "cloud.las"));
+  EXPECT_FALSE(test::readFile(dir / "a" / "truth/buildings.geojson") ==
+               test::readFile(dir / "c" / "truth/buildings.geojson"));
   // No temporary files left behind.
   for (const auto& e : fs::recursive_directory_iterator(dir / "a"))
     EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
@@ -150,7 +143,7 @@ TEST(SynthFiles, RastersMatchTheTruthAndGroundPointsLieOnTheDtm) {
 TEST(SynthFiles, TablesFootprintsAndMeshDescribeTheScene) {
   const Written& w = written();
   // regions.csv: one row per region, areas summing to the scene.
-  std::istringstream csv(slurp(w.dir / "truth/regions.csv"));
+  std::istringstream csv(test::readFile(w.dir / "truth/regions.csv"));
   std::string line;
   std::getline(csv, line);
   EXPECT_EQ(line,
@@ -174,7 +167,7 @@ TEST(SynthFiles, TablesFootprintsAndMeshDescribeTheScene) {
   EXPECT_NEAR(area, 200.0 * 200.0, 0.1);
 
   // buildings.geojson: one polygon per building in the CRS; footprint area = region area.
-  const auto geo = nlohmann::json::parse(slurp(w.dir / "truth/buildings.geojson"));
+  const auto geo = nlohmann::json::parse(test::readFile(w.dir / "truth/buildings.geojson"));
   EXPECT_EQ(geo["crs"]["properties"]["name"], "urn:ogc:def:crs:EPSG::32632");
   ASSERT_EQ(geo["features"].size(), w.city.buildings().size());
   for (const auto& f : geo["features"]) {

@@ -19,13 +19,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string readText(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 TEST(Html, EscapesMarkupAndEncodesLinks) {
   EXPECT_EQ(escapeHtml("<a & 'b'>\""), "&lt;a &amp; &#39;b&#39;&gt;&quot;");
   EXPECT_EQ(hrefFor("my run/class_X#1.png"), "my%20run/class_X%231.png");
@@ -136,7 +129,7 @@ TEST(RunReport, PageIsWellFormedAndEveryReferenceExists) {
   r.scene = r.defaults;
   r.stages = {{"dtm", "ran", "8 x 6 cells <TIN>", 0.25, {(out / "dtm.tif").string()}}};
   const fs::path page = writeRunReport(r);
-  const std::string html = readText(page);
+  const std::string html = test::readFile(page);
   EXPECT_EQ(test::checkWellFormed(html), "");
   const auto files = test::referencedFiles(html);
   EXPECT_FALSE(files.empty());

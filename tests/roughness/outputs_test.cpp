@@ -11,13 +11,6 @@
 namespace lisar::roughness {
 namespace {
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 // Three 10 m cells at UTM coordinates: exact checkerboard residuals of 0.02 m (below the noise
 // floor), 0.2 m, and a cell with 3 points.
 PointCloud threeCells() {
@@ -87,7 +80,7 @@ TEST(RoughnessOutputs, WritesRastersTableAndMaterials) {
   EXPECT_EQ(readRasterF(dir / "material_X.tif").at(0, 0), float(kMaterialRough));
 
   // regions.csv
-  std::istringstream csv(slurp(dir / "regions.csv"));
+  std::istringstream csv(test::readFile(dir / "regions.csv"));
   std::string header, row0, row1, row2;
   std::getline(csv, header);
   std::getline(csv, row0);
@@ -119,12 +112,12 @@ TEST(RoughnessOutputs, WritesRastersTableAndMaterials) {
   ASSERT_EQ(ring.size(), 4u);
   EXPECT_NEAR(ring[0][0], 513010.0, 1e-6);
   EXPECT_NEAR(ring[0][1], 5403010.0, 1e-6);
-  const std::string geojson = slurp(dir / "regions.geojson");
+  const std::string geojson = test::readFile(dir / "regions.geojson");
   EXPECT_NE(geojson.find("\"sigma_h\": 0.2"), std::string::npos);
   EXPECT_NE(geojson.find("EPSG::32632"), std::string::npos);  // QGIS reads the CRS from here
 
   // materials.json: the renderer's list format, and region -> material per band.
-  const auto doc = nlohmann::json::parse(slurp(dir / "materials.json"));
+  const auto doc = nlohmann::json::parse(test::readFile(dir / "materials.json"));
   ASSERT_EQ(doc["materials"].size(), roughnessMaterials().size());
   for (const auto& m : doc["materials"]) {
     EXPECT_EQ(m.size(), 5u);
@@ -143,7 +136,7 @@ TEST(RoughnessOutputs, WritesRastersTableAndMaterials) {
   EXPECT_NEAR(exr.channel("sigma_h")[1], sigmaB, 1e-6);
   EXPECT_EQ(exr.channel("class_L")[1], 3.0f);
 
-  const auto summary = nlohmann::json::parse(slurp(dir / "summary.json"));
+  const auto summary = nlohmann::json::parse(test::readFile(dir / "summary.json"));
   EXPECT_EQ(summary["regions"]["estimated"], 2);
   EXPECT_EQ(summary["regions"]["insufficient_points"], 1);
   EXPECT_EQ(summary["first_last_note"], "the cloud has no return numbers");
